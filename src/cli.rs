@@ -1,0 +1,104 @@
+//! The command line: raw flags become a checked scene (file, then flags on
+//! top, then validation) before any work starts. `main` only maps errors to
+//! exit codes.
+
+use crate::deposition;
+use crate::output::Sink;
+use crate::report;
+use crate::scene::{Method, Scene, SubstrateKind};
+use anyhow::Result;
+use clap::{Args, Parser};
+use std::path::PathBuf;
+
+/// Random deposition of disks, critical-angle and contact dynamics
+/// (Bratberg, Radjai & Hansen, PRE 66, 031303, 2002).
+#[derive(Parser, Debug)]
+#[command(name = "granrec", version, about, long_about = None)]
+pub struct Cli {
+    #[command(flatten)]
+    pub run: RunArgs,
+}
+
+/// One run: a scene file and/or flags (flags override the file).
+#[derive(Args, Debug, Clone, Default)]
+pub struct RunArgs {
+    /// Scene file (TOML); see recordings/*.toml and docs/scenes.md.
+    #[arg(long, value_name = "FILE")]
+    pub scene: Option<PathBuf>,
+    /// Deposition method.
+    #[arg(long, value_enum)]
+    pub method: Option<Method>,
+    /// Critical angle θc in degrees, in [0, 90].
+    #[arg(long = "theta-c", value_name = "DEG", allow_negative_numbers = true)]
+    pub theta_c: Option<f64>,
+    /// Number of disks to deposit.
+    #[arg(long, value_name = "N", allow_negative_numbers = true)]
+    pub particles: Option<i64>,
+    /// Box width in diameters (periodic in x).
+    #[arg(long, value_name = "D", allow_negative_numbers = true)]
+    pub width: Option<f64>,
+    /// Seed of the release sequence.
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
+    pub seed: Option<i64>,
+    /// Substrate: a row of fixed contiguous disks, or a flat floor.
+    #[arg(long, value_enum)]
+    pub substrate: Option<SubstrateKind>,
+    /// Write the metrics as JSON to FILE (`-` for stdout; the table then goes to stderr).
+    #[arg(long = "metrics-json", value_name = "FILE|-")]
+    pub metrics_json: Option<PathBuf>,
+    /// Do not print the metrics table.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+impl RunArgs {
+    /// The scene these arguments describe, validated.
+    pub fn scene(&self) -> Result<Scene> {
+        let mut s = match &self.scene {
+            Some(p) => Scene::from_file(p)?,
+            None => Scene::default(),
+        };
+        if let Some(m) = self.method {
+            s.method = m;
+        }
+        if let Some(t) = self.theta_c {
+            s.theta_c_deg = t;
+        }
+        if let Some(n) = self.particles {
+            s.disks.count = n;
+        }
+        if let Some(w) = self.width {
+            s.box_.width_d = w;
+        }
+        if let Some(seed) = self.seed {
+            s.release.seed = seed;
+        }
+        if let Some(k) = self.substrate {
+            s.substrate.kind = k;
+        }
+        s.validate()?;
+        Ok(s)
+    }
+}
+
+/// Runs one scene headless and reports it.
+pub fn run_one(args: &RunArgs) -> Result<()> {
+    let scene = args.scene()?;
+    // Open outputs before the work, so a bad path costs nothing.
+    let json = args.metrics_json.as_deref().map(Sink::create).transpose()?;
+    let json_to_stdout = matches!(json, Some(Sink::Stdout));
+    let out = deposition::run(&scene, &mut ())?;
+    if !args.quiet {
+        let t = report::table(&scene, &out);
+        if json_to_stdout { eprint!("{t}") } else { print!("{t}") }
+    }
+    if let Some(sink) = json {
+        sink.commit(report::to_json(&scene, &out).as_bytes())?;
+    }
+    Ok(())
+}
+
+/// Parses the command line and runs it.
+pub fn main_with(cli: Cli) -> Result<()> {
+    run_one(&cli.run)
+}

@@ -1,0 +1,156 @@
+//! The observer seam between the solvers and whoever watches them.
+//!
+//! The deposition loop, the CA relaxation and the contact-dynamics solver are
+//! generic over [`Observer`]; every method does nothing by default and `()`
+//! implements the trait, so a headless run monomorphises every call into
+//! nothing (the pattern of ripgrep's `Sink` and rapier's `EventHandler`).
+//! The Rerun recorder is one implementation; tests use counting ones.
+
+use crate::bed::{Bed, Other};
+use crate::scene::Scene;
+use glam::DVec2;
+
+/// What decided one CA relaxation step (SPEC, critical-angle model).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum CaRule {
+    /// Rule 1: froze, sticking on a contact with `|θ| < θc`.
+    Stick { on: Other, theta: f64 },
+    /// Rule 2: froze in a local minimum, supported on both sides.
+    LocalMinimum { left: Other, right: Other },
+    /// Froze on the flat floor (nothing lower to roll to).
+    Floor,
+    /// Rule 3: rotated downhill around `pivot` from `from` to `to` (contact
+    /// angles); `hit` is the first new contact met, `None` at the horizontal.
+    Rotate { pivot: usize, from: f64, to: f64, hit: Option<Other> },
+    /// Rule 4: reached the horizontal, left its pivot and fell vertically.
+    FallAgain { from: DVec2, to: DVec2 },
+}
+
+impl CaRule {
+    pub fn label(&self) -> &'static str {
+        match self {
+            CaRule::Stick { .. } => "stick",
+            CaRule::LocalMinimum { .. } => "local-minimum",
+            CaRule::Floor => "floor",
+            CaRule::Rotate { .. } => "rotate",
+            CaRule::FallAgain { .. } => "falls-again",
+        }
+    }
+
+    pub fn is_freeze(&self) -> bool {
+        matches!(self, CaRule::Stick { .. } | CaRule::LocalMinimum { .. } | CaRule::Floor)
+    }
+}
+
+/// Status of a contact in the contact-dynamics solution.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ContactStatus {
+    Open,
+    Stick,
+    Rolling,
+    Sliding,
+}
+
+/// One contact as the CD solver sees it, for observers.
+#[derive(Clone, Copy, Debug)]
+pub struct CdContactView {
+    pub a: usize,
+    pub b: Other,
+    /// Contact point (x wrapped into the box).
+    pub point: DVec2,
+    pub normal: DVec2,
+    pub gap: f64,
+    /// Impulses of the step: normal, tangential, rolling torque.
+    pub rn: f64,
+    pub rt: f64,
+    pub m: f64,
+    pub status: ContactStatus,
+}
+
+/// The state after one CD time step.
+pub struct CdStepView<'a> {
+    /// Time step index over the whole run.
+    pub step: u64,
+    pub sim_time: f64,
+    pub sweeps: u32,
+    pub residual: f64,
+    pub converged: bool,
+    pub kinetic_energy: f64,
+    pub max_speed: f64,
+    pub bed: &'a Bed,
+    pub velocities: &'a [DVec2],
+    pub contacts: &'a [CdContactView],
+}
+
+/// The state after one Gauss–Seidel sweep (only built when an observer
+/// asks for it with [`Observer::wants_cd_sweeps`]).
+pub struct CdSweepView<'a> {
+    pub step: u64,
+    pub sweep: u32,
+    pub residual: f64,
+    pub contacts: &'a [CdContactView],
+}
+
+/// Receives the events of a run. Every method defaults to doing nothing.
+#[allow(unused_variables)]
+pub trait Observer {
+    /// The bed with its substrate, before the first release.
+    fn run_started(&mut self, scene: &Scene, bed: &Bed) {}
+    /// Disk `particle` (0-based deposition index) is released at `at`.
+    fn disk_released(&mut self, particle: usize, at: DVec2) {}
+    /// CA: the falling disk made its first contact at `at`.
+    fn disk_landed(&mut self, particle: usize, at: DVec2) {}
+    /// CA: one relaxation step of disk `particle`, ending at `at`.
+    fn ca_step(&mut self, particle: usize, rule: &CaRule, at: DVec2) {}
+    /// A deposited disk has come to rest and the next one may be released
+    /// (CA: it froze; CD: the release rule fired). `bed` includes it.
+    fn disk_deposited(&mut self, particle: usize, bed: &Bed) {}
+    /// CD: one time step has been solved and integrated.
+    fn cd_step(&mut self, view: &CdStepView) {}
+    /// Whether [`Observer::cd_sweep`] should be called (it costs a copy).
+    fn wants_cd_sweeps(&self) -> bool {
+        false
+    }
+    /// CD: one Gauss–Seidel sweep.
+    fn cd_sweep(&mut self, view: &CdSweepView) {}
+    /// A free-form phase marker (e.g. "relaxation started").
+    fn phase(&mut self, name: &str, bed: &Bed) {}
+    /// The run is over; `bed` is final.
+    fn run_finished(&mut self, bed: &Bed) {}
+}
+
+/// Headless: nothing is observed and nothing is paid.
+impl Observer for () {}
+
+impl<O: Observer + ?Sized> Observer for &mut O {
+    fn run_started(&mut self, scene: &Scene, bed: &Bed) {
+        (**self).run_started(scene, bed)
+    }
+    fn disk_released(&mut self, particle: usize, at: DVec2) {
+        (**self).disk_released(particle, at)
+    }
+    fn disk_landed(&mut self, particle: usize, at: DVec2) {
+        (**self).disk_landed(particle, at)
+    }
+    fn ca_step(&mut self, particle: usize, rule: &CaRule, at: DVec2) {
+        (**self).ca_step(particle, rule, at)
+    }
+    fn disk_deposited(&mut self, particle: usize, bed: &Bed) {
+        (**self).disk_deposited(particle, bed)
+    }
+    fn cd_step(&mut self, view: &CdStepView) {
+        (**self).cd_step(view)
+    }
+    fn wants_cd_sweeps(&self) -> bool {
+        (**self).wants_cd_sweeps()
+    }
+    fn cd_sweep(&mut self, view: &CdSweepView) {
+        (**self).cd_sweep(view)
+    }
+    fn phase(&mut self, name: &str, bed: &Bed) {
+        (**self).phase(name, bed)
+    }
+    fn run_finished(&mut self, bed: &Bed) {
+        (**self).run_finished(bed)
+    }
+}

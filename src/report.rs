@@ -1,0 +1,90 @@
+//! What a run tells its user: a readable table on stdout and a JSON record
+//! for scripts (`--metrics-json`).
+
+use crate::deposition::RunOutput;
+use crate::metrics::Metrics;
+use crate::scene::{Scene, SubstrateKind};
+use serde::Serialize;
+
+/// The machine-readable record of one run. Field names are a stable interface.
+#[derive(Serialize)]
+pub struct RunRecord<'a> {
+    pub granrec_version: &'static str,
+    pub method: &'static str,
+    pub theta_c_deg: f64,
+    pub seed: u64,
+    pub particles: usize,
+    pub width_d: f64,
+    pub substrate: &'static str,
+    #[serde(flatten)]
+    pub metrics: &'a Metrics,
+    pub wall_s: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ca_steps: Option<u64>,
+    pub scene: &'a Scene,
+}
+
+pub fn substrate_name(k: SubstrateKind) -> &'static str {
+    match k {
+        SubstrateKind::Row => "row",
+        SubstrateKind::Floor => "floor",
+    }
+}
+
+pub fn record<'a>(scene: &'a Scene, out: &'a RunOutput) -> RunRecord<'a> {
+    RunRecord {
+        granrec_version: env!("CARGO_PKG_VERSION"),
+        method: scene.method.name(),
+        theta_c_deg: scene.theta_c_deg,
+        seed: scene.seed(),
+        particles: out.metrics.particles,
+        width_d: scene.box_.width_d,
+        substrate: substrate_name(scene.substrate.kind),
+        metrics: &out.metrics,
+        wall_s: out.wall_s,
+        ca_steps: out.ca.as_ref().map(|s| s.steps),
+        scene,
+    }
+}
+
+pub fn to_json(scene: &Scene, out: &RunOutput) -> String {
+    let mut s = serde_json::to_string_pretty(&record(scene, out)).expect("a record always serialises");
+    s.push('\n');
+    s
+}
+
+fn opt(v: Option<f64>, prec: usize) -> String {
+    v.map_or_else(|| "n/a (bed thinner than the band)".to_string(), |x| format!("{x:.prec$}"))
+}
+
+/// The table printed after a run.
+pub fn table(scene: &Scene, out: &RunOutput) -> String {
+    let m = &out.metrics;
+    let mut s = String::new();
+    s += &format!(
+        "granrec {}: method {}, θc = {}°, {} disks, width {} d, {} substrate, seed {}\n",
+        env!("CARGO_PKG_VERSION"),
+        scene.method.name(),
+        scene.theta_c_deg,
+        m.particles,
+        scene.box_.width_d,
+        substrate_name(scene.substrate.kind),
+        scene.seed()
+    );
+    s += &format!("  solid fraction ρ        {}   (band {:.2}–{:.2} d)\n", opt(m.rho, 4), m.band_d[0], m.band_d[1]);
+    s += &format!("  coordination z          {:.4}\n", m.z);
+    s += &format!("  contacts                {}\n", m.contacts);
+    s += &format!("  anisotropy a            {:.4}   (major direction {:.1}°)\n", m.anisotropy, m.fabric_major_deg);
+    s += &format!("  θ1 on [0°, 90°]         {:.2}°\n", m.theta1_deg);
+    s += "  P_q  q = 0 … 6         ";
+    for p in m.p_q {
+        s += &format!(" {p:.3}");
+    }
+    s += "\n";
+    s += &format!("  mean surface            {:.2} d\n", m.surface_d);
+    if let Some(ca) = &out.ca {
+        s += &format!("  CA relaxation steps     {}\n", ca.steps);
+    }
+    s += &format!("  solver wall time        {:.3} ms\n", out.wall_s * 1e3);
+    s
+}

@@ -1,0 +1,327 @@
+//! A scene: everything that defines one run, as read from a TOML file and
+//! overridden by command-line flags, then validated once before any work.
+//!
+//! Unknown keys are errors (a misspelt key must never be silently ignored),
+//! and every value is checked against its documented range with a one-line
+//! message naming the field. Lengths are SI metres unless the key ends in
+//! `_d` (diameters).
+
+use anyhow::{Context, Result, bail};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// How the packing is built.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum Method {
+    /// Geometric critical-angle deposition (paper §II A, Fig. 5a).
+    Ca,
+    /// Contact-dynamics deposition of the same release sequence (Fig. 5c).
+    Cd,
+    /// CA packing relaxed by contact dynamics until static (Fig. 5b).
+    CaRelax,
+}
+
+impl Method {
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Ca => "ca",
+            Method::Cd => "cd",
+            Method::CaRelax => "ca-relax",
+        }
+    }
+}
+
+/// What the deposited disks rest on at the bottom of the box.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum SubstrateKind {
+    /// A row of fixed contiguous disks with centres at y = r (the paper's).
+    Row,
+    /// A flat floor line at y = 0.
+    Floor,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BoxSpec {
+    /// Width of the periodic box, in diameters (≥ 2).
+    pub width_d: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SubstrateSpec {
+    pub kind: SubstrateKind,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DiskSpec {
+    /// Number of disks deposited (≥ 1).
+    pub count: i64,
+    /// Disk diameter in metres. The paper does not state it; 1 cm keeps the
+    /// CD step displacement `vmax·dt` at 0.09 d.
+    pub diameter_m: f64,
+    /// Disk density in kg/m² (2D): only scales masses, so forces can be
+    /// compared with the weight `m g`.
+    pub density: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ReleaseSpec {
+    /// Seed of the release-position sequence (x uniform in [0, W)). The same
+    /// seed gives the same sequence for every method.
+    pub seed: i64,
+    /// CD: gap between the released disk's bottom and the highest disk top
+    /// under it, in diameters.
+    pub height_d: f64,
+    /// CD: the next disk is released when every disk is slower than this
+    /// (m/s)...
+    pub rest_speed: f64,
+    /// ...or when this much simulated time has passed since the last release (s).
+    pub max_wait_s: f64,
+    /// CD: after the last disk, the bed counts as static when every disk is
+    /// slower than `rest_speed`; the run stops at this simulated time cap (s).
+    pub settle_cap_s: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Effects {
+    /// Rolling friction `μr = tan θc` (the paper). Off means free rolling.
+    pub rolling_friction: bool,
+    /// Coulomb sliding friction coefficient; absent means no sliding at all
+    /// (the paper's `μs = ∞`).
+    pub sliding_friction: Option<f64>,
+    /// Normal restitution coefficient (the paper: 0).
+    pub restitution: f64,
+}
+
+/// Contact-dynamics solver parameters (paper §II C); see `docs/physics.md`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CdSpec {
+    /// Time step (s). Paper: 0.003.
+    pub dt: f64,
+    /// Gravity (m/s²). Paper: 100.
+    pub gravity: f64,
+    /// Velocity barrier (m/s): every disk's speed is capped. Paper: 0.3.
+    pub vmax: f64,
+    /// Gauss–Seidel convergence tolerance on the normalised impulse change.
+    pub tolerance: f64,
+    /// Largest number of Gauss–Seidel sweeps in one time step.
+    pub max_sweeps: i64,
+    /// Visit the contacts in a freshly shuffled order every sweep.
+    pub shuffle: bool,
+    /// Alert distance of contact detection, in diameters.
+    pub alert_d: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Scene {
+    pub method: Method,
+    /// Critical angle θc in degrees, in [0, 90].
+    pub theta_c_deg: f64,
+    #[serde(rename = "box")]
+    pub box_: BoxSpec,
+    pub substrate: SubstrateSpec,
+    pub disks: DiskSpec,
+    pub release: ReleaseSpec,
+    pub effects: Effects,
+    pub cd: CdSpec,
+}
+
+impl Default for BoxSpec {
+    fn default() -> Self {
+        BoxSpec { width_d: 32.0 }
+    }
+}
+impl Default for SubstrateSpec {
+    fn default() -> Self {
+        SubstrateSpec { kind: SubstrateKind::Row }
+    }
+}
+impl Default for DiskSpec {
+    fn default() -> Self {
+        DiskSpec { count: 1000, diameter_m: 0.01, density: 1.0 }
+    }
+}
+impl Default for ReleaseSpec {
+    fn default() -> Self {
+        ReleaseSpec { seed: 1, height_d: 0.1, rest_speed: 0.003, max_wait_s: 1.0, settle_cap_s: 20.0 }
+    }
+}
+impl Default for Effects {
+    fn default() -> Self {
+        Effects { rolling_friction: true, sliding_friction: None, restitution: 0.0 }
+    }
+}
+impl Default for CdSpec {
+    fn default() -> Self {
+        CdSpec {
+            dt: 0.003,
+            gravity: 100.0,
+            vmax: 0.3,
+            tolerance: 1e-4,
+            max_sweeps: 200,
+            shuffle: false,
+            alert_d: 0.1,
+        }
+    }
+}
+impl Default for Scene {
+    fn default() -> Self {
+        Scene {
+            method: Method::Ca,
+            theta_c_deg: 40.0,
+            box_: BoxSpec::default(),
+            substrate: SubstrateSpec::default(),
+            disks: DiskSpec::default(),
+            release: ReleaseSpec::default(),
+            effects: Effects::default(),
+            cd: CdSpec::default(),
+        }
+    }
+}
+
+fn check(ok: bool, field: &str, range: &str, value: impl std::fmt::Display) -> Result<()> {
+    if ok { Ok(()) } else { bail!("{field} = {value} is out of range: must be {range}") }
+}
+
+impl Scene {
+    /// Reads a scene file. Errors name the file, the line and the key.
+    pub fn from_file(path: &Path) -> Result<Scene> {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("cannot read scene file {}", path.display()))?;
+        Self::from_toml(&text).with_context(|| format!("scene file {}", path.display()))
+    }
+
+    pub fn from_toml(text: &str) -> Result<Scene> {
+        toml::from_str::<Scene>(text).map_err(|e| {
+            let line = e.span().map(|s| text[..s.start.min(text.len())].lines().count().max(1));
+            let msg = e.message().replace('\n', " ");
+            match line {
+                Some(l) => anyhow::anyhow!("line {l}: {msg}"),
+                None => anyhow::anyhow!("{msg}"),
+            }
+        })
+    }
+
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("a scene always serialises")
+    }
+
+    /// Checks every value against its documented range.
+    pub fn validate(&self) -> Result<()> {
+        let t = self.theta_c_deg;
+        check(t.is_finite() && (0.0..=90.0).contains(&t), "theta_c_deg (--theta-c)", "in [0, 90] degrees", t)?;
+        let w = self.box_.width_d;
+        check(w.is_finite() && (2.0..=1e7).contains(&w), "box.width_d (--width)", "in [2, 1e7] diameters", w)?;
+        let n = self.disks.count;
+        check((1..=100_000_000).contains(&n), "disks.count (--particles)", "in [1, 1e8]", n)?;
+        let d = self.disks.diameter_m;
+        check(d.is_finite() && d > 0.0 && d <= 1e3, "disks.diameter_m", "in (0, 1000] m", d)?;
+        let rho = self.disks.density;
+        check(rho.is_finite() && rho > 0.0, "disks.density", "positive and finite", rho)?;
+        let s = self.release.seed;
+        check(s >= 0, "release.seed (--seed)", "a non-negative integer", s)?;
+        let h = self.release.height_d;
+        check(h.is_finite() && (0.0..=1e3).contains(&h), "release.height_d", "in [0, 1000] diameters", h)?;
+        let v = self.release.rest_speed;
+        check(v.is_finite() && v > 0.0, "release.rest_speed", "positive and finite (m/s)", v)?;
+        let mw = self.release.max_wait_s;
+        check(mw.is_finite() && mw > 0.0, "release.max_wait_s", "positive and finite (s)", mw)?;
+        let sc = self.release.settle_cap_s;
+        check(sc.is_finite() && sc >= 0.0, "release.settle_cap_s", "non-negative and finite (s)", sc)?;
+        if let Some(mu) = self.effects.sliding_friction {
+            check(mu.is_finite() && mu >= 0.0, "effects.sliding_friction", "non-negative and finite (omit it for no sliding)", mu)?;
+        }
+        let e = self.effects.restitution;
+        check(e.is_finite() && (0.0..=1.0).contains(&e), "effects.restitution", "in [0, 1]", e)?;
+        let c = &self.cd;
+        check(c.dt.is_finite() && c.dt > 0.0 && c.dt <= 1.0, "cd.dt", "in (0, 1] s", c.dt)?;
+        check(c.gravity.is_finite() && c.gravity > 0.0, "cd.gravity", "positive and finite (m/s²)", c.gravity)?;
+        check(c.vmax.is_finite() && c.vmax > 0.0, "cd.vmax", "positive and finite (m/s)", c.vmax)?;
+        // One step may move a disk by at most half a diameter, or contacts
+        // would be missed (the alert distance must cover a step).
+        check(c.vmax * c.dt <= 0.5 * d, "cd.vmax", &format!("at most 0.5 d / dt = {} m/s", 0.5 * d / c.dt), c.vmax)?;
+        check(c.tolerance.is_finite() && c.tolerance > 0.0 && c.tolerance < 1.0, "cd.tolerance", "in (0, 1)", c.tolerance)?;
+        check((1..=1_000_000).contains(&c.max_sweeps), "cd.max_sweeps", "in [1, 1e6]", c.max_sweeps)?;
+        check(c.alert_d.is_finite() && c.alert_d > 0.0 && c.alert_d <= 1.0, "cd.alert_d", "in (0, 1] diameters", c.alert_d)?;
+        Ok(())
+    }
+
+    pub fn diameter(&self) -> f64 {
+        self.disks.diameter_m
+    }
+    pub fn radius(&self) -> f64 {
+        0.5 * self.disks.diameter_m
+    }
+    pub fn width(&self) -> f64 {
+        self.box_.width_d * self.disks.diameter_m
+    }
+    pub fn theta_c(&self) -> f64 {
+        self.theta_c_deg.to_radians()
+    }
+    pub fn count(&self) -> usize {
+        self.disks.count as usize
+    }
+    pub fn seed(&self) -> u64 {
+        self.release.seed as u64
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_scene_is_valid_and_round_trips() {
+        let s = Scene::default();
+        s.validate().unwrap();
+        let back = Scene::from_toml(&s.to_toml()).unwrap();
+        assert_eq!(back, s);
+    }
+
+    #[test]
+    fn documented_defaults() {
+        // The paper's CD parameters (§II C) and SPEC's defaults.
+        let s = Scene::default();
+        assert_eq!(s.cd.dt, 0.003);
+        assert_eq!(s.cd.gravity, 100.0);
+        assert_eq!(s.cd.vmax, 0.3);
+        assert_eq!(s.box_.width_d, 32.0);
+        assert_eq!(s.disks.count, 1000);
+        assert_eq!(s.substrate.kind, SubstrateKind::Row);
+        assert_eq!(s.effects.restitution, 0.0);
+        assert_eq!(s.effects.sliding_friction, None);
+        // Inertia number α = vmax / (g dt) = 1.
+        assert!((s.cd.vmax / (s.cd.gravity * s.cd.dt) - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn unknown_key_is_an_error_with_its_line() {
+        let e = Scene::from_toml("theta_c_deg = 10\n[disks]\ncuont = 5\n").unwrap_err();
+        let m = e.to_string();
+        assert!(m.contains("line 3") && m.contains("cuont"), "{m}");
+    }
+
+    #[test]
+    fn out_of_range_values_name_their_field() {
+        let cases: [(&str, &str); 5] = [
+            ("theta_c_deg = 91", "theta_c_deg"),
+            ("theta_c_deg = nan", "theta_c_deg"),
+            ("[disks]\ncount = 0", "disks.count"),
+            ("[box]\nwidth_d = 1.5", "box.width_d"),
+            ("[release]\nseed = -1", "release.seed"),
+        ];
+        for (text, field) in cases {
+            let e = Scene::from_toml(text).unwrap().validate().unwrap_err().to_string();
+            assert!(e.starts_with(field), "{text}: {e}");
+            assert!(!e.contains('\n'));
+        }
+    }
+}
