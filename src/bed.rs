@@ -172,6 +172,12 @@ impl Bed {
         DVec2::new(min_image(d.x, self.width), d.y)
     }
 
+    /// Distance body `i` moved between `self` and `other` (minimum image).
+    pub fn delta_to(&self, other: &Bed, i: usize) -> f64 {
+        let d = other.pos[i] - self.pos[i];
+        DVec2::new(min_image(d.x, self.width), d.y).length()
+    }
+
     /// Upper envelope of the bed at `x`: the highest point of any body, or
     /// the substrate top where no body covers `x`.
     pub fn surface_at(&self, x: f64) -> f64 {

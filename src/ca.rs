@@ -197,6 +197,16 @@ fn fall(bed: &Bed, from: DVec2, r: f64, exclude: &[Touch], tol: f64) -> Result<f
     Ok(best.min(from.y))
 }
 
+/// Height at which a disk of radius `r` falling at `x` first touches the bed
+/// (the CA landing height); CD releases its disks a gap above it.
+pub fn landing_height(bed: &Bed, x: f64, r: f64) -> Result<f64> {
+    let x = wrap_x(x, bed.width);
+    let reach = r + bed.max_radius;
+    let top = bed.grid.top_in(x - reach, x + reach);
+    let y0 = if top.is_finite() { top + reach + r } else { r + r };
+    fall(bed, DVec2::new(x, y0), r, &[], 1e-9 * r)
+}
+
 /// Statistics of one deposited disk.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct DiskStats {
@@ -357,14 +367,14 @@ mod tests {
         // Rule 1: a contact below θc sticks even when another would roll.
         assert!(matches!(decide(&[touch(20.0, 0), touch(60.0, 1)], tc, &mut tie), Decision::Freeze(CaRule::Stick { .. })));
         // Rule 2: supports on both sides.
-        assert!(matches!(decide(&[touch(50.0, 0), touch(-40.0, 1)], tc, &mut tie), Decision::Freeze(CaRule::LocalMinimum { .. })));
+        assert_eq!(decide(&[touch(50.0, 0), touch(-40.0, 1)], tc, &mut tie), Decision::Pocket { left: 0, right: 1 });
         // Rule 3: both on one side: pivot on the smaller |θ|, rolling towards +θ.
         assert_eq!(decide(&[touch(70.0, 0), touch(40.0, 1)], tc, &mut tie), Decision::Rotate { pivot: 1, dir: 1.0 });
         assert_eq!(decide(&[touch(-45.0, 0)], tc, &mut tie), Decision::Rotate { pivot: 0, dir: -1.0 });
         // Rule 4: only a side contact left.
         assert_eq!(decide(&[touch(90.0, 0)], tc, &mut tie), Decision::Fall);
         // Wedged under an overhang: a support at 40° and a contact above-right at −120°.
-        assert!(matches!(decide(&[touch(40.0, 0), touch(-120.0, 1)], tc, &mut tie), Decision::Freeze(CaRule::LocalMinimum { .. })));
+        assert_eq!(decide(&[touch(40.0, 0), touch(-120.0, 1)], tc, &mut tie), Decision::Pocket { left: 0, right: 1 });
         // Contact above-right at −160° does not balance: 40 + 160 > 180.
         assert_eq!(decide(&[touch(40.0, 0), touch(-160.0, 1)], tc, &mut tie), Decision::Rotate { pivot: 0, dir: 1.0 });
     }

@@ -26,6 +26,21 @@ pub struct RunOutput {
     /// Solver wall time (s): deposition and relaxation, not metrics or output.
     pub wall_s: f64,
     pub ca: Option<CaStats>,
+    pub cd: Option<crate::cd::CdStats>,
+    /// ca-relax: the CA packing's metrics before relaxation, and how far the
+    /// disks moved.
+    pub relax: Option<Relaxation>,
+}
+
+/// What CD relaxation did to a CA packing (Fig. 5b).
+#[derive(Clone, Debug, Serialize)]
+pub struct Relaxation {
+    pub before: Metrics,
+    /// Mean and largest displacement of a deposited disk, in diameters.
+    pub mean_displacement_d: f64,
+    pub max_displacement_d: f64,
+    /// Fraction of disks that moved more than 0.01 d.
+    pub moved_fraction: f64,
 }
 
 /// Contact tolerance used by the metrics for a method (see docs/physics.md).
@@ -57,17 +72,35 @@ pub fn deposit_ca<O: Observer>(scene: &Scene, obs: &mut O) -> Result<(Bed, CaSta
 pub fn run<O: Observer>(scene: &Scene, obs: &mut O) -> Result<RunOutput> {
     scene.validate()?;
     let t0 = Instant::now();
-    let (bed, ca) = match scene.method {
+    let (bed, ca, cd, before) = match scene.method {
         Method::Ca => {
             let (bed, s) = deposit_ca(scene, obs)?;
-            (bed, Some(s))
+            (bed, Some(s), None, None)
         }
-        Method::Cd | Method::CaRelax => {
-            anyhow::bail!("method {}: contact dynamics is not available in this build yet", scene.method.name())
+        Method::Cd => {
+            let (bed, s) = crate::cd::deposit(scene, obs)?;
+            (bed, None, Some(s), None)
+        }
+        Method::CaRelax => {
+            let (mut bed, s) = deposit_ca(scene, obs)?;
+            let before_bed = bed.clone();
+            let cd = crate::cd::relax(scene, &mut bed, obs);
+            (bed, Some(s), Some(cd), Some(before_bed))
         }
     };
     let wall_s = t0.elapsed().as_secs_f64();
     obs.run_finished(&bed);
     let metrics = metrics::measure(&bed, scene.diameter(), metric_contact_tol(scene));
-    Ok(RunOutput { bed, metrics, wall_s, ca })
+    let relax = before.map(|b| {
+        let d = scene.diameter();
+        let disp: Vec<f64> = (b.n_fixed..b.len()).map(|i| b.delta_to(&bed, i) / d).collect();
+        let n = disp.len().max(1) as f64;
+        Relaxation {
+            before: metrics::measure(&b, d, CaParams::from_scene(scene).contact_tol),
+            mean_displacement_d: disp.iter().sum::<f64>() / n,
+            max_displacement_d: disp.iter().cloned().fold(0.0, f64::max),
+            moved_fraction: disp.iter().filter(|&&x| x > 0.01).count() as f64 / n,
+        }
+    });
+    Ok(RunOutput { bed, metrics, wall_s, ca, cd, relax })
 }

@@ -12,6 +12,7 @@
 
 pub mod bed;
 pub mod ca;
+pub mod cd;
 pub mod cli;
 pub mod deposition;
 pub mod geometry;

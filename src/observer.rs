@@ -107,6 +107,10 @@ pub trait Observer {
     fn disk_deposited(&mut self, particle: usize, bed: &Bed) {}
     /// CD: one time step has been solved and integrated.
     fn cd_step(&mut self, view: &CdStepView) {}
+    /// Whether CD step views should carry the contact list (it costs a copy).
+    fn wants_cd_contacts(&self) -> bool {
+        false
+    }
     /// Whether [`Observer::cd_sweep`] should be called (it costs a copy).
     fn wants_cd_sweeps(&self) -> bool {
         false
@@ -140,6 +144,9 @@ impl<O: Observer + ?Sized> Observer for &mut O {
     }
     fn cd_step(&mut self, view: &CdStepView) {
         (**self).cd_step(view)
+    }
+    fn wants_cd_contacts(&self) -> bool {
+        (**self).wants_cd_contacts()
     }
     fn wants_cd_sweeps(&self) -> bool {
         (**self).wants_cd_sweeps()

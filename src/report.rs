@@ -21,6 +21,10 @@ pub struct RunRecord<'a> {
     pub wall_s: f64,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub ca_steps: Option<u64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cd: Option<&'a crate::cd::CdStats>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub relaxation: Option<&'a crate::deposition::Relaxation>,
     pub scene: &'a Scene,
 }
 
@@ -43,6 +47,8 @@ pub fn record<'a>(scene: &'a Scene, out: &'a RunOutput) -> RunRecord<'a> {
         metrics: &out.metrics,
         wall_s: out.wall_s,
         ca_steps: out.ca.as_ref().map(|s| s.steps),
+        cd: out.cd.as_ref(),
+        relaxation: out.relax.as_ref(),
         scene,
     }
 }
@@ -84,6 +90,28 @@ pub fn table(scene: &Scene, out: &RunOutput) -> String {
     s += &format!("  mean surface            {:.2} d\n", m.surface_d);
     if let Some(ca) = &out.ca {
         s += &format!("  CA relaxation steps     {}\n", ca.steps);
+    }
+    if let Some(cd) = &out.cd {
+        s += &format!(
+            "  CD steps                {} ({:.2} s simulated), sweeps/step {:.2} mean, {} max, {} unconverged\n",
+            cd.steps, cd.sim_time_s, cd.mean_sweeps_per_step, cd.max_sweeps_in_a_step, cd.unconverged_steps
+        );
+        s += &format!(
+            "  CD final state          max speed {:.2e} m/s, kinetic energy {:.2e} J, {}\n",
+            cd.final_max_speed,
+            cd.final_kinetic_energy,
+            if cd.settled { "static" } else { "NOT static at the settle cap" }
+        );
+    }
+    if let Some(r) = &out.relax {
+        s += &format!(
+            "  CA before relaxation    ρ {}, z {:.4}; displacement mean {:.3} d, max {:.3} d, {:.1}% moved > 0.01 d\n",
+            opt(r.before.rho, 4),
+            r.before.z,
+            r.mean_displacement_d,
+            r.max_displacement_d,
+            100.0 * r.moved_fraction
+        );
     }
     s += &format!("  solver wall time        {:.3} ms\n", out.wall_s * 1e3);
     s

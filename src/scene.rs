@@ -111,6 +111,8 @@ pub struct CdSpec {
     pub vmax: f64,
     /// Gauss–Seidel convergence tolerance on the normalised impulse change.
     pub tolerance: f64,
+    /// Which norm of the impulse change the tolerance applies to.
+    pub norm: crate::cd::Norm,
     /// Largest number of Gauss–Seidel sweeps in one time step.
     pub max_sweeps: i64,
     /// Visit the contacts in a freshly shuffled order every sweep.
@@ -166,6 +168,7 @@ impl Default for CdSpec {
             gravity: 100.0,
             vmax: 0.3,
             tolerance: 1e-4,
+            norm: crate::cd::Norm::Max,
             max_sweeps: 200,
             shuffle: false,
             alert_d: 0.1,
@@ -201,7 +204,7 @@ impl Scene {
 
     pub fn from_toml(text: &str) -> Result<Scene> {
         toml::from_str::<Scene>(text).map_err(|e| {
-            let line = e.span().map(|s| text[..s.start.min(text.len())].lines().count().max(1));
+            let line = e.span().map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1);
             let msg = e.message().replace('\n', " ");
             match line {
                 Some(l) => anyhow::anyhow!("line {l}: {msg}"),

@@ -1,0 +1,554 @@
+//! Contact dynamics (Moreau–Jean): rigid disks, implicit velocity stepping,
+//! contact impulses from a nonlinear Gauss–Seidel sweep in which every
+//! contact solves its local problem exactly ([`law`]).
+//!
+//! One time step is a list of stages (after rapier and Box2D v3):
+//! 1. `detect`: contacts with a gap below the alert distance (cell grid,
+//!    periodic x), sorted by a stable key;
+//! 2. `free_velocities`: gravity, then the velocity barrier `|v| ≤ vmax`;
+//! 3. `prepare`: Delassus blocks, the normal target `un* = −g/dt`
+//!    (and restitution when asked for);
+//! 4. `warm_start`: last step's impulses of the same contacts, applied;
+//! 5. `solve`: Gauss–Seidel sweeps until the largest impulse change is below
+//!    `tolerance · m g dt` (or the quadratic mean, by choice), or the sweep cap;
+//! 6. `integrate`: `x += dt v`, `φ += dt ω` (Moreau–Jean, θ = 1);
+//! 7. `store_impulses` for the next warm start.
+//!
+//! References: J. J. Moreau, Eur. J. Mech. A 13, 93 (1994); M. Jean, Comput.
+//! Methods Appl. Mech. Eng. 177, 235 (1999); the rolling law of Bratberg,
+//! Radjai & Hansen, PRE 66, 031303 (2002), Eq. (6).
+
+pub mod law;
+
+use crate::bed::{Bed, Other};
+use crate::observer::{CdContactView, CdStepView, CdSweepView, ContactStatus, Observer};
+use crate::release::TieBreak;
+use crate::scene::Scene;
+use glam::DVec2;
+use law::{Delassus, Law, Local};
+use serde::{Deserialize, Serialize};
+
+/// Which normalised impulse change ends the Gauss–Seidel loop.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Norm {
+    /// Largest change over all contacts, in units of `m g dt`.
+    Max,
+    /// Quadratic mean of the changes over all contacts, in units of `m g dt`.
+    Quad,
+}
+
+/// Solver parameters, derived once from the scene.
+#[derive(Clone, Copy, Debug)]
+pub struct CdParams {
+    pub dt: f64,
+    pub gravity: f64,
+    pub vmax: f64,
+    pub tolerance: f64,
+    pub norm: Norm,
+    pub max_sweeps: u32,
+    pub shuffle: bool,
+    /// Alert distance (m): at least two bodies' travel `2·vmax·dt` per step,
+    /// so no contact can close unseen.
+    pub alert: f64,
+    pub law: Law,
+    /// Reference impulse `m g dt` of one disk (kg·m/s).
+    pub impulse_scale: f64,
+}
+
+impl CdParams {
+    pub fn from_scene(scene: &Scene) -> Self {
+        let c = &scene.cd;
+        let e = &scene.effects;
+        let r = scene.radius();
+        let mass = scene.disks.density * std::f64::consts::PI * r * r;
+        let tc = scene.theta_c_deg;
+        let mu_r = if !e.rolling_friction {
+            0.0
+        } else if tc >= 90.0 {
+            f64::INFINITY
+        } else {
+            tc.to_radians().tan()
+        };
+        CdParams {
+            dt: c.dt,
+            gravity: c.gravity,
+            vmax: c.vmax,
+            tolerance: c.tolerance,
+            norm: c.norm,
+            max_sweeps: c.max_sweeps as u32,
+            shuffle: c.shuffle,
+            alert: (c.alert_d * scene.diameter()).max(2.2 * c.vmax * c.dt),
+            law: Law { mu_s: e.sliding_friction.unwrap_or(f64::INFINITY), mu_r, restitution: e.restitution },
+            impulse_scale: mass * c.gravity * c.dt,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Contact {
+    key: u64,
+    a: u32,
+    b: Other,
+    n: DVec2,
+    t: DVec2,
+    gap: f64,
+    ra: f64,
+    rb: f64,
+    r_roll: f64,
+    w: Delassus,
+    un_min: f64,
+    r: [f64; 3],
+    status: ContactStatus,
+}
+
+/// Per-step solver report.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct StepStats {
+    pub sweeps: u32,
+    pub residual: f64,
+    pub converged: bool,
+    pub contacts: usize,
+    pub kinetic_energy: f64,
+    pub max_speed: f64,
+}
+
+/// Run-level statistics of contact dynamics.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct CdStats {
+    pub steps: u64,
+    pub sweeps: u64,
+    pub mean_sweeps_per_step: f64,
+    pub max_sweeps_in_a_step: u32,
+    pub unconverged_steps: u64,
+    pub sim_time_s: f64,
+    pub final_kinetic_energy: f64,
+    pub final_max_speed: f64,
+    pub mean_contacts: f64,
+    /// Whether the final settle reached rest before its time cap.
+    pub settled: bool,
+}
+
+impl CdStats {
+    fn add(&mut self, s: &StepStats, dt: f64) {
+        self.steps += 1;
+        self.sweeps += s.sweeps as u64;
+        self.max_sweeps_in_a_step = self.max_sweeps_in_a_step.max(s.sweeps);
+        if !s.converged {
+            self.unconverged_steps += 1;
+        }
+        self.sim_time_s += dt;
+        self.final_kinetic_energy = s.kinetic_energy;
+        self.final_max_speed = s.max_speed;
+        self.mean_contacts += s.contacts as f64;
+    }
+
+    pub fn finish(&mut self) {
+        let n = self.steps.max(1) as f64;
+        self.mean_sweeps_per_step = self.sweeps as f64 / n;
+        self.mean_contacts /= n;
+    }
+}
+
+/// The contact-dynamics state of a bed: velocities and contact impulses.
+pub struct Solver {
+    pub params: CdParams,
+    pub v: Vec<DVec2>,
+    pub omega: Vec<f64>,
+    pub phi: Vec<f64>,
+    inv_m: Vec<f64>,
+    inv_i: Vec<f64>,
+    contacts: Vec<Contact>,
+    warm: Vec<(u64, [f64; 3])>,
+    order: Vec<u32>,
+    rng: TieBreak,
+    views: Vec<CdContactView>,
+    pub step_index: u64,
+    pub time: f64,
+    density: f64,
+}
+
+impl Solver {
+    pub fn new(scene: &Scene, bed: &Bed) -> Self {
+        let mut s = Solver {
+            params: CdParams::from_scene(scene),
+            v: Vec::new(),
+            omega: Vec::new(),
+            phi: Vec::new(),
+            inv_m: Vec::new(),
+            inv_i: Vec::new(),
+            contacts: Vec::new(),
+            warm: Vec::new(),
+            order: Vec::new(),
+            rng: TieBreak::new(scene.seed() ^ 0x5eed_0f_c0de),
+            views: Vec::new(),
+            step_index: 0,
+            time: 0.0,
+            density: scene.disks.density,
+        };
+        s.sync_bodies(bed);
+        s
+    }
+
+    /// Extends the body arrays to the bed's bodies (new disks start at rest).
+    pub fn sync_bodies(&mut self, bed: &Bed) {
+        for i in self.v.len()..bed.len() {
+            let r = bed.radius[i];
+            let m = self.density * std::f64::consts::PI * r * r;
+            let fixed = bed.is_fixed(i);
+            self.v.push(DVec2::ZERO);
+            self.omega.push(0.0);
+            self.phi.push(0.0);
+            self.inv_m.push(if fixed { 0.0 } else { 1.0 / m });
+            self.inv_i.push(if fixed { 0.0 } else { 2.0 / (m * r * r) });
+        }
+    }
+
+    pub fn mass(&self, i: usize) -> f64 {
+        if self.inv_m[i] > 0.0 { 1.0 / self.inv_m[i] } else { f64::INFINITY }
+    }
+
+    /// Kinetic energy and largest speed (|v| + r|ω|, the fastest material point).
+    pub fn kinetic(&self, bed: &Bed) -> (f64, f64) {
+        let mut ke = 0.0;
+        let mut vmax: f64 = 0.0;
+        for i in bed.n_fixed..bed.len() {
+            let m = 1.0 / self.inv_m[i];
+            let inertia = 1.0 / self.inv_i[i];
+            ke += 0.5 * m * self.v[i].length_squared() + 0.5 * inertia * self.omega[i] * self.omega[i];
+            vmax = vmax.max(self.v[i].length() + bed.radius[i] * self.omega[i].abs());
+        }
+        (ke, vmax)
+    }
+
+    /// Advances the bed by one time step.
+    pub fn step<O: Observer>(&mut self, bed: &mut Bed, obs: &mut O) -> StepStats {
+        self.sync_bodies(bed);
+        self.detect(bed);
+        self.free_velocities(bed);
+        self.prepare();
+        self.warm_start();
+        let (sweeps, residual, converged) = self.solve(obs);
+        self.integrate(bed);
+        self.store_impulses();
+        self.step_index += 1;
+        self.time += self.params.dt;
+        let (ke, vmax) = self.kinetic(bed);
+        let stats = StepStats { sweeps, residual, converged, contacts: self.contacts.len(), kinetic_energy: ke, max_speed: vmax };
+        self.build_views(bed, obs.wants_cd_contacts());
+        obs.cd_step(&CdStepView {
+            step: self.step_index,
+            sim_time: self.time,
+            sweeps,
+            residual,
+            converged,
+            kinetic_energy: ke,
+            max_speed: vmax,
+            bed,
+            velocities: &self.v,
+            contacts: &self.views,
+        });
+        stats
+    }
+
+    fn detect(&mut self, bed: &Bed) {
+        self.contacts.clear();
+        let alert = self.params.alert;
+        let width = bed.width;
+        for a in bed.n_fixed..bed.len() {
+            let ra = bed.radius[a];
+            bed.touching(bed.pos[a], ra, alert, Some(a), |b, n, gap, shift| {
+                let (bcode, rb, imb, iib) = match b {
+                    Other::Body(j) if j >= a => return, // each pair once, from its higher index
+                    Other::Body(j) => (j as u64, bed.radius[j], self.inv_m[j], self.inv_i[j]),
+                    Other::Floor => (0x3FFF_FFFF, 0.0, 0.0, 0.0),
+                };
+                let image = ((shift / width).round() as i64 + 1) as u64;
+                let r_roll = if rb > 0.0 { 2.0 * ra * rb / (ra + rb) } else { ra };
+                self.contacts.push(Contact {
+                    key: (a as u64) << 34 | bcode << 2 | image,
+                    a: a as u32,
+                    b,
+                    n,
+                    t: DVec2::new(n.y, -n.x),
+                    gap,
+                    ra,
+                    rb,
+                    r_roll,
+                    w: Delassus::new(self.inv_m[a], self.inv_i[a], ra, imb, iib, rb),
+                    un_min: 0.0,
+                    r: [0.0; 3],
+                    status: ContactStatus::Open,
+                });
+            });
+        }
+        self.contacts.sort_unstable_by_key(|c| c.key);
+    }
+
+    fn free_velocities(&mut self, bed: &Bed) {
+        let dv = self.params.gravity * self.params.dt;
+        let vmax = self.params.vmax;
+        for i in bed.n_fixed..bed.len() {
+            let mut v = self.v[i] - DVec2::new(0.0, dv);
+            let s = v.length();
+            if s > vmax {
+                v *= vmax / s;
+            }
+            self.v[i] = v;
+        }
+    }
+
+    #[inline]
+    fn local_velocity(&self, c: &Contact) -> [f64; 3] {
+        let a = c.a as usize;
+        let (vb, wb) = match c.b {
+            Other::Body(j) => (self.v[j], self.omega[j]),
+            Other::Floor => (DVec2::ZERO, 0.0),
+        };
+        let dv = self.v[a] - vb;
+        [dv.dot(c.n), dv.dot(c.t) + c.ra * self.omega[a] + c.rb * wb, self.omega[a] - wb]
+    }
+
+    #[inline]
+    fn apply(&mut self, c: &Contact, d: [f64; 3]) {
+        let a = c.a as usize;
+        let p = c.n * d[0] + c.t * d[1];
+        self.v[a] += p * self.inv_m[a];
+        self.omega[a] += (c.ra * d[1] + d[2]) * self.inv_i[a];
+        if let Other::Body(j) = c.b {
+            self.v[j] -= p * self.inv_m[j];
+            self.omega[j] += (c.rb * d[1] - d[2]) * self.inv_i[j];
+        }
+    }
+
+    fn prepare(&mut self) {
+        let dt = self.params.dt;
+        let e = self.params.law.restitution;
+        for k in 0..self.contacts.len() {
+            let c = self.contacts[k];
+            // Predictive Signorini: the gap at the end of the step, g + dt·un,
+            // must not be negative. For an open gap this lets it close exactly;
+            // for an overlap left by an unconverged step it pushes the pair
+            // apart within one step (at overlaps of 1e-5 d the energy this
+            // adds is below 1e-9 m g d).
+            let mut un_min = -c.gap / dt;
+            if e > 0.0 {
+                let un = self.local_velocity(&c)[0];
+                if un < 0.0 && c.gap + dt * un <= 0.0 {
+                    un_min = un_min.max(-e * un);
+                }
+            }
+            self.contacts[k].un_min = un_min;
+        }
+    }
+
+    fn warm_start(&mut self) {
+        // Merge-join of two lists sorted by key.
+        let mut j = 0;
+        for k in 0..self.contacts.len() {
+            let key = self.contacts[k].key;
+            while j < self.warm.len() && self.warm[j].0 < key {
+                j += 1;
+            }
+            if j < self.warm.len() && self.warm[j].0 == key {
+                let r = self.warm[j].1;
+                self.contacts[k].r = r;
+                let c = self.contacts[k];
+                self.apply(&c, r);
+            }
+        }
+    }
+
+    fn solve<O: Observer>(&mut self, obs: &mut O) -> (u32, f64, bool) {
+        let nc = self.contacts.len();
+        if nc == 0 {
+            return (0, 0.0, true);
+        }
+        self.order.clear();
+        self.order.extend(0..nc as u32);
+        let law = self.params.law;
+        let scale = self.params.impulse_scale;
+        let mut residual = f64::INFINITY;
+        let mut sweeps = 0;
+        let want_sweeps = obs.wants_cd_sweeps();
+        while sweeps < self.params.max_sweeps {
+            sweeps += 1;
+            if self.params.shuffle {
+                for i in (1..nc).rev() {
+                    let j = self.rng.index(i + 1);
+                    self.order.swap(i, j);
+                }
+            }
+            let (mut sum2, mut max) = (0.0f64, 0.0f64);
+            // Symmetric Gauss–Seidel: odd sweeps go forward (contacts sorted
+            // bottom-up by the upper disk's index), even sweeps backward, so a
+            // load on top reaches the bottom of a chain in one sweep instead of
+            // one contact per sweep.
+            let backward = sweeps % 2 == 0;
+            for idx in 0..nc {
+                let k = self.order[if backward { nc - 1 - idx } else { idx }] as usize;
+                let c = self.contacts[k];
+                let u = self.local_velocity(&c);
+                let w = &c.w;
+                let uf = [
+                    u[0] - w.nn * c.r[0],
+                    u[1] - w.tt * c.r[1] - w.tr * c.r[2],
+                    u[2] - w.tr * c.r[1] - w.rr * c.r[2],
+                ];
+                let Local { rn, rt, m, status } = law::solve(&law, w, uf, c.un_min, c.r_roll);
+                let d = [rn - c.r[0], rt - c.r[1], m - c.r[2]];
+                if d != [0.0; 3] {
+                    self.apply(&c, d);
+                }
+                let ck = &mut self.contacts[k];
+                ck.r = [rn, rt, m];
+                ck.status = status;
+                let dm = d[2] / c.r_roll;
+                let change2 = d[0] * d[0] + d[1] * d[1] + dm * dm;
+                sum2 += change2;
+                max = max.max(change2);
+            }
+            residual = match self.params.norm {
+                Norm::Max => max.sqrt() / scale,
+                Norm::Quad => (sum2 / nc as f64).sqrt() / scale,
+            };
+            if want_sweeps {
+                let views: Vec<CdContactView> = Vec::new();
+                obs.cd_sweep(&CdSweepView { step: self.step_index + 1, sweep: sweeps, residual, contacts: &views });
+            }
+            if residual <= self.params.tolerance {
+                return (sweeps, residual, true);
+            }
+        }
+        (sweeps, residual, false)
+    }
+
+    fn integrate(&mut self, bed: &mut Bed) {
+        let dt = self.params.dt;
+        for i in bed.n_fixed..bed.len() {
+            bed.pos[i] += self.v[i] * dt;
+            self.phi[i] += self.omega[i] * dt;
+        }
+        bed.reindex();
+    }
+
+    fn store_impulses(&mut self) {
+        self.warm.clear();
+        self.warm.extend(self.contacts.iter().filter(|c| c.r[0] > 0.0).map(|c| (c.key, c.r)));
+    }
+
+    fn build_views(&mut self, bed: &Bed, wanted: bool) {
+        self.views.clear();
+        if !wanted {
+            return;
+        }
+        for c in &self.contacts {
+            let a = c.a as usize;
+            let p = bed.pos[a] - c.n * (c.ra + 0.5 * c.gap);
+            self.views.push(CdContactView {
+                a,
+                b: c.b,
+                point: DVec2::new(crate::geometry::wrap_x(p.x, bed.width), p.y),
+                normal: c.n,
+                gap: c.gap,
+                rn: c.r[0],
+                rt: c.r[1],
+                m: c.r[2],
+                status: c.status,
+            });
+        }
+    }
+
+    /// The contacts of the last step as views (built when `wants_cd_contacts`).
+    pub fn contact_views(&mut self, bed: &Bed) -> &[CdContactView] {
+        self.build_views(bed, true);
+        &self.views
+    }
+
+    /// Per-disk net force and torque of the last step's impulses plus gravity,
+    /// in units of m g and m g r: the static balance residual of each disk.
+    pub fn imbalance(&self, bed: &Bed) -> (f64, f64) {
+        let mut f = vec![DVec2::ZERO; bed.len()];
+        let mut tq = vec![0.0; bed.len()];
+        for c in &self.contacts {
+            let a = c.a as usize;
+            let p = c.n * c.r[0] + c.t * c.r[1];
+            f[a] += p;
+            tq[a] += c.ra * c.r[1] + c.r[2];
+            if let Other::Body(j) = c.b {
+                f[j] -= p;
+                tq[j] += c.rb * c.r[1] - c.r[2];
+            }
+        }
+        let (mut fmax, mut tmax) = (0.0f64, 0.0f64);
+        for i in bed.n_fixed..bed.len() {
+            let w = 1.0 / self.inv_m[i] * self.params.gravity * self.params.dt;
+            let net = f[i] - DVec2::new(0.0, w);
+            fmax = fmax.max(net.length() / w);
+            tmax = tmax.max(tq[i].abs() / (w * bed.radius[i]));
+        }
+        (fmax, tmax)
+    }
+}
+
+/// Whether every deposited disk is slower than `rest_speed`.
+pub fn at_rest(max_speed: f64, rest_speed: f64) -> bool {
+    max_speed < rest_speed
+}
+
+/// Consecutive steps below the rest speed that make a bed static: a disk
+/// just starting to roll from a marginal balance accelerates slowly.
+pub const REST_STEPS: u32 = 10;
+
+/// Steps until the bed is at rest (every disk slower than `rest_speed` for
+/// [`REST_STEPS`] steps) or `cap_s` of simulated time has passed. Returns
+/// whether it came to rest.
+pub fn settle<O: Observer>(solver: &mut Solver, bed: &mut Bed, stats: &mut CdStats, rest_speed: f64, cap_s: f64, obs: &mut O) -> bool {
+    let t0 = solver.time;
+    let mut quiet = 0;
+    loop {
+        let s = solver.step(bed, obs);
+        stats.add(&s, solver.params.dt);
+        quiet = if at_rest(s.max_speed, rest_speed) { quiet + 1 } else { 0 };
+        if quiet >= REST_STEPS {
+            return true;
+        }
+        if solver.time - t0 >= cap_s {
+            return false;
+        }
+    }
+}
+
+/// CD deposition of the scene's release sequence (paper Fig. 5c).
+pub fn deposit<O: Observer>(scene: &Scene, obs: &mut O) -> anyhow::Result<(Bed, CdStats)> {
+    let mut bed = Bed::new(scene);
+    obs.run_started(scene, &bed);
+    let mut solver = Solver::new(scene, &bed);
+    let mut release = crate::release::ReleaseSequence::new(scene.seed(), bed.width);
+    let mut stats = CdStats::default();
+    let r = scene.radius();
+    let gap = scene.release.height_d * scene.diameter();
+    for k in 0..scene.count() {
+        let x = release.next_x();
+        let y = crate::ca::landing_height(&bed, x, r)? + gap;
+        let at = DVec2::new(x, y);
+        obs.disk_released(k, at);
+        bed.push(at, r);
+        solver.sync_bodies(&bed);
+        settle(&mut solver, &mut bed, &mut stats, scene.release.rest_speed, scene.release.max_wait_s, obs);
+        obs.disk_deposited(k, &bed);
+    }
+    stats.settled = settle(&mut solver, &mut bed, &mut stats, scene.release.rest_speed, scene.release.settle_cap_s, obs);
+    stats.finish();
+    Ok((bed, stats))
+}
+
+/// Relaxes a finished bed by CD until static (paper Fig. 5b).
+pub fn relax<O: Observer>(scene: &Scene, bed: &mut Bed, obs: &mut O) -> CdStats {
+    let mut solver = Solver::new(scene, bed);
+    let mut stats = CdStats::default();
+    obs.phase("cd relaxation", bed);
+    stats.settled = settle(&mut solver, bed, &mut stats, scene.release.rest_speed, scene.release.settle_cap_s, obs);
+    stats.finish();
+    stats
+}

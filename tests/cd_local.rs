@@ -1,0 +1,139 @@
+//! Contact dynamics against hand-solved cases: one disk on a slope of one
+//! fixed disk, a disk in a pocket, a rigid column, steepest descent.
+
+use glam::DVec2;
+use granrec::bed::Bed;
+use granrec::cd::{CdStats, Solver, settle};
+use granrec::scene::{Method, Scene, SubstrateKind};
+
+fn scene(theta_c_deg: f64) -> Scene {
+    let mut s = Scene::default();
+    s.method = Method::Cd;
+    s.theta_c_deg = theta_c_deg;
+    s.substrate.kind = SubstrateKind::Floor;
+    s.box_.width_d = 16.0;
+    s
+}
+
+/// A bed of fixed disks at the given centres (in d) and free disks on top.
+fn bed_with(s: &Scene, fixed: &[(f64, f64)], free: &[(f64, f64)]) -> Bed {
+    let d = s.diameter();
+    let mut bed = Bed::new(s);
+    for &(x, y) in fixed {
+        bed.push(DVec2::new(x * d, y * d), s.radius());
+    }
+    bed.n_fixed = fixed.len();
+    for &(x, y) in free {
+        bed.push(DVec2::new(x * d, y * d), s.radius());
+    }
+    bed
+}
+
+fn on_slope(theta_deg: f64) -> (f64, f64) {
+    let t = theta_deg.to_radians();
+    (8.0 + t.sin(), 3.0 + t.cos())
+}
+
+fn run_for(s: &Scene, bed: &mut Bed, seconds: f64) -> (Solver, CdStats) {
+    let mut solver = Solver::new(s, bed);
+    let mut stats = CdStats::default();
+    // A cap of `seconds` with an unreachable rest speed runs the full time.
+    settle(&mut solver, bed, &mut stats, -1.0, seconds, &mut ());
+    (solver, stats)
+}
+
+#[test]
+fn a_disk_sticks_one_degree_below_the_critical_angle_and_rolls_one_above() {
+    for tc in [10.0, 30.0, 45.0, 70.0] {
+        let s = scene(tc);
+        let d = s.diameter();
+        // Below: stays put for a full second of simulated time (333 steps).
+        let start = on_slope(tc - 1.0);
+        let mut bed = bed_with(&s, &[(8.0, 3.0)], &[start]);
+        let p0 = bed.pos[1];
+        let (solver, _) = run_for(&s, &mut bed, 1.0);
+        let moved = (bed.pos[1] - p0).length() / d;
+        assert!(moved < 1e-6, "θc = {tc}: the disk at θc − 1° moved {moved} d");
+        let (f, t) = solver.imbalance(&bed);
+        assert!(f < 1e-6 && t < 1e-6, "static balance: force {f}, torque {t}");
+        // Above: rolls off its support within the second.
+        let mut bed = bed_with(&s, &[(8.0, 3.0)], &[on_slope(tc + 1.0)]);
+        let p0 = bed.pos[1];
+        run_for(&s, &mut bed, 1.0);
+        let moved = (bed.pos[1] - p0).length() / d;
+        assert!(moved > 0.5, "θc = {tc}: the disk at θc + 1° moved only {moved} d");
+    }
+}
+
+#[test]
+fn a_disk_in_a_pocket_carries_the_statics_solution() {
+    // Pocket of two fixed disks one diameter apart: supports at ±30°. Without
+    // tangential friction the statics is determinate: each normal force is
+    // m g / (2 cos 30°), so each normal impulse over one step is that times dt.
+    // With the paper's no-sliding law the tangential impulses make it
+    // indeterminate; then the resultant must still balance the weight.
+    let h = 3f64.sqrt() / 2.0;
+    for frictionless in [true, false] {
+        let mut s = scene(0.0);
+        if frictionless {
+            s.effects.sliding_friction = Some(0.0);
+        }
+        let mut bed = bed_with(&s, &[(7.5, 3.0), (8.5, 3.0)], &[(8.0, 3.0 + h)]);
+        let p0 = bed.pos[2];
+        let (mut solver, st) = run_for(&s, &mut bed, 0.3);
+        assert_eq!(st.unconverged_steps, 0);
+        // The first step starts cold (no warm start) and converges to the
+        // tolerance 1e-4 m g dt: the disk may sink by about 1e-4 g dt² ≈ 1e-5 d
+        // before the gap term restores it.
+        let moved = (bed.pos[2] - p0).length() / s.diameter();
+        assert!(moved < 1e-4, "moved {moved} d");
+        let mg_dt = solver.mass(2) * s.cd.gravity * s.cd.dt;
+        let want = mg_dt / (2.0 * 30f64.to_radians().cos());
+        let views = solver.contact_views(&bed).to_vec();
+        assert_eq!(views.len(), 2);
+        let mut net = DVec2::ZERO;
+        for c in &views {
+            let t = DVec2::new(c.normal.y, -c.normal.x);
+            net += c.normal * c.rn + t * c.rt;
+            if frictionless {
+                assert!((c.rn - want).abs() < 1e-4 * mg_dt, "Rn = {} want {want}", c.rn);
+                assert!(c.rt.abs() < 1e-12 * mg_dt && c.m == 0.0);
+            }
+        }
+        assert!((net - DVec2::new(0.0, mg_dt)).length() < 1e-4 * mg_dt, "resultant {net:?} vs weight {mg_dt}");
+    }
+}
+
+#[test]
+fn a_twenty_disk_column_stands_when_rolling_is_rigid() {
+    // θc = 90°: μr infinite, no sliding: a vertical column on one fixed disk
+    // is a rigid chain and stands (it would buckle at any finite θc).
+    let s = scene(90.0);
+    let col: Vec<(f64, f64)> = (1..=20).map(|k| (8.0, 3.0 + k as f64)).collect();
+    let mut bed = bed_with(&s, &[(8.0, 3.0)], &col);
+    let before = bed.pos.clone();
+    let (solver, stats) = run_for(&s, &mut bed, 1.0);
+    let drift = (1..bed.len()).map(|i| (bed.pos[i] - before[i]).length()).fold(0.0, f64::max);
+    // Cold start of a 20-long rigid chain: the first steps need more sweeps
+    // than the cap, and the gap term repairs what they leave. 1e-4 d.
+    assert!(drift < 1e-4 * s.diameter(), "column moved {} d {stats:?} {:?}", drift / s.diameter(), bed.pos[20] - before[20]);
+    let (f, t) = solver.imbalance(&bed);
+    assert!(f < 1e-3 && t < 1e-3, "imbalance force {f}, torque {t}; {stats:?}");
+    // Perturbed by a tilt at θc = 60° the same column falls.
+    let s60 = scene(60.0);
+    let tilted: Vec<(f64, f64)> = (1..=20).map(|k| (8.0 + 0.02 * k as f64 / 20f64.sqrt(), 3.0 + k as f64)).collect();
+    let mut bed = bed_with(&s60, &[(8.0, 3.0)], &tilted);
+    let top0 = bed.pos[20];
+    run_for(&s60, &mut bed, 2.0);
+    assert!((bed.pos[20] - top0).length() > 1.0 * s.diameter(), "a rolling column must buckle");
+}
+
+#[test]
+fn steepest_descent_rolls_off_a_disk_placed_slightly_off_centre() {
+    let s = scene(0.0);
+    let mut bed = bed_with(&s, &[(8.0, 3.0)], &[(8.0 + 0.01, 3.0 + (1.0f64 - 0.0001).sqrt())]);
+    let p0 = bed.pos[1];
+    run_for(&s, &mut bed, 1.5);
+    assert!(bed.pos[1].x > p0.x + 0.9 * s.diameter(), "rolled to the right and off");
+    assert!(bed.pos[1].y < p0.y - 0.5 * s.diameter());
+}
