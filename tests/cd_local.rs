@@ -107,25 +107,36 @@ fn a_disk_in_a_pocket_carries_the_statics_solution() {
 #[test]
 fn a_twenty_disk_column_stands_when_rolling_is_rigid() {
     // θc = 90°: μr infinite, no sliding: a vertical column on one fixed disk
-    // is a rigid chain and stands (it would buckle at any finite θc).
-    let s = scene(90.0);
+    // is a rigid chain and stands: it neither tilts nor buckles. It does
+    // shorten by what the solver tolerance leaves as overlap (each step ends
+    // with approach velocities of order tol·g dt, which the gap term turns
+    // back into overlaps of order tol·g dt²), so the shortening must shrink
+    // with the tolerance: that separates numerics from physics.
     let col: Vec<(f64, f64)> = (1..=20).map(|k| (8.0, 3.0 + k as f64)).collect();
-    let mut bed = bed_with(&s, &[(8.0, 3.0)], &col);
-    let before = bed.pos.clone();
-    let (solver, stats) = run_for(&s, &mut bed, 1.0);
-    let drift = (1..bed.len()).map(|i| (bed.pos[i] - before[i]).length()).fold(0.0, f64::max);
-    // Cold start of a 20-long rigid chain: the first steps need more sweeps
-    // than the cap, and the gap term repairs what they leave. 1e-4 d.
-    assert!(drift < 1e-4 * s.diameter(), "column moved {} d {stats:?} {:?}", drift / s.diameter(), bed.pos[20] - before[20]);
-    let (f, t) = solver.imbalance(&bed);
-    assert!(f < 1e-3 && t < 1e-3, "imbalance force {f}, torque {t}; {stats:?}");
-    // Perturbed by a tilt at θc = 60° the same column falls.
+    let mut shortening = Vec::new();
+    for tol in [1e-4, 1e-6] {
+        let mut s = scene(90.0);
+        s.cd.tolerance = tol;
+        s.cd.max_sweeps = 5000;
+        let mut bed = bed_with(&s, &[(8.0, 3.0)], &col);
+        let before = bed.pos.clone();
+        let (solver, _) = run_for(&s, &mut bed, 1.0);
+        let sideways = (1..bed.len()).map(|i| (bed.pos[i].x - before[i].x).abs()).fold(0.0, f64::max);
+        assert!(sideways < 1e-12 * s.diameter(), "column tilted by {} d", sideways / s.diameter());
+        let drop = (before[20].y - bed.pos[20].y) / s.diameter();
+        assert!(drop.abs() < 2e-3, "tol {tol}: the top sank {drop} d");
+        let (f, t) = solver.imbalance(&bed);
+        assert!(f < 1e-3 && t < 1e-9, "imbalance force {f}, torque {t}");
+        shortening.push(drop);
+    }
+    assert!(shortening[1] < 0.1 * shortening[0].abs().max(1e-9), "shortening {shortening:?} must follow the tolerance");
+    // At a finite θc the same column, tilted slightly, buckles and falls.
     let s60 = scene(60.0);
     let tilted: Vec<(f64, f64)> = (1..=20).map(|k| (8.0 + 0.02 * k as f64 / 20f64.sqrt(), 3.0 + k as f64)).collect();
     let mut bed = bed_with(&s60, &[(8.0, 3.0)], &tilted);
     let top0 = bed.pos[20];
     run_for(&s60, &mut bed, 2.0);
-    assert!((bed.pos[20] - top0).length() > 1.0 * s.diameter(), "a rolling column must buckle");
+    assert!((bed.pos[20] - top0).length() > 1.0 * s60.diameter(), "a rolling column must buckle");
 }
 
 #[test]

@@ -9,8 +9,9 @@
 //! 3. `prepare`: Delassus blocks, the normal target `un* = −g/dt`
 //!    (and restitution when asked for);
 //! 4. `warm_start`: last step's impulses of the same contacts, applied;
-//! 5. `solve`: Gauss–Seidel sweeps until the largest impulse change is below
-//!    `tolerance · m g dt` (or the quadratic mean, by choice), or the sweep cap;
+//! 5. `solve`: Gauss–Seidel sweeps until the largest change of a body
+//!    velocity over a sweep is below `tolerance · g dt` (or the quadratic
+//!    mean, by choice; see [`Norm`]), or the sweep cap;
 //! 6. `integrate`: `x += dt v`, `φ += dt ω` (Moreau–Jean, θ = 1);
 //! 7. `store_impulses` for the next warm start.
 //!
@@ -28,13 +29,21 @@ use glam::DVec2;
 use law::{Delassus, Law, Local};
 use serde::{Deserialize, Serialize};
 
-/// Which normalised impulse change ends the Gauss–Seidel loop.
+/// Which normalised change between sweeps ends the Gauss–Seidel loop.
+///
+/// The change measured is that of the body velocities over one sweep
+/// (`|Δv| + r|Δω|`, in units of `g dt`), not of the impulses: in a
+/// hyperstatic packing without sliding the impulses are not unique, and
+/// Gauss–Seidel drifts slowly along the indeterminate (self-stress)
+/// directions, which move no body. An impulse criterion then never converges
+/// (measured: a 40-disk bed stalling at 1e-3 for 200 sweeps) although the
+/// motion, and the static balance, already are.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Norm {
-    /// Largest change over all contacts, in units of `m g dt`.
+    /// Largest change over the bodies.
     Max,
-    /// Quadratic mean of the changes over all contacts, in units of `m g dt`.
+    /// Quadratic mean of the changes over the bodies that have contacts.
     Quad,
 }
 
@@ -161,6 +170,14 @@ pub struct Solver {
     contacts: Vec<Contact>,
     warm: Vec<(u64, [f64; 3])>,
     order: Vec<u32>,
+    /// Contacts of each body (CSR: `adj_start[i]..adj_start[i+1]` in `adj`).
+    adj_start: Vec<u32>,
+    adj: Vec<u32>,
+    /// Contacts to visit in the current and the next sweep.
+    active: Vec<bool>,
+    next_active: Vec<bool>,
+    v_prev: Vec<DVec2>,
+    omega_prev: Vec<f64>,
     rng: TieBreak,
     views: Vec<CdContactView>,
     pub step_index: u64,
@@ -180,6 +197,12 @@ impl Solver {
             contacts: Vec::new(),
             warm: Vec::new(),
             order: Vec::new(),
+            adj_start: Vec::new(),
+            adj: Vec::new(),
+            active: Vec::new(),
+            next_active: Vec::new(),
+            v_prev: Vec::new(),
+            omega_prev: Vec::new(),
             rng: TieBreak::new(scene.seed() ^ 0x5eed_0f_c0de),
             views: Vec::new(),
             step_index: 0,
@@ -228,7 +251,7 @@ impl Solver {
         self.free_velocities(bed);
         self.prepare();
         self.warm_start();
-        let (sweeps, residual, converged) = self.solve(obs);
+        let (sweeps, residual, converged) = self.solve(&bed.radius, obs);
         self.integrate(bed);
         self.store_impulses();
         self.step_index += 1;
@@ -283,6 +306,45 @@ impl Solver {
             });
         }
         self.contacts.sort_unstable_by_key(|c| c.key);
+        self.build_adjacency(bed.len());
+    }
+
+    fn build_adjacency(&mut self, nbodies: usize) {
+        self.adj_start.clear();
+        self.adj_start.resize(nbodies + 1, 0);
+        for c in &self.contacts {
+            self.adj_start[c.a as usize + 1] += 1;
+            if let Other::Body(j) = c.b {
+                self.adj_start[j + 1] += 1;
+            }
+        }
+        for i in 0..nbodies {
+            self.adj_start[i + 1] += self.adj_start[i];
+        }
+        self.adj.clear();
+        self.adj.resize(self.adj_start[nbodies] as usize, 0);
+        let mut fill: Vec<u32> = self.adj_start[..nbodies].to_vec();
+        for (k, c) in self.contacts.iter().enumerate() {
+            let a = c.a as usize;
+            self.adj[fill[a] as usize] = k as u32;
+            fill[a] += 1;
+            if let Other::Body(j) = c.b {
+                self.adj[fill[j] as usize] = k as u32;
+                fill[j] += 1;
+            }
+        }
+    }
+
+    /// Marks every contact of body `i` for the next sweep (fixed bodies
+    /// transmit nothing: their velocity never changes).
+    #[inline]
+    fn wake_contacts_of(&mut self, i: usize) {
+        if self.inv_m[i] == 0.0 {
+            return;
+        }
+        for p in self.adj_start[i]..self.adj_start[i + 1] {
+            self.next_active[self.adj[p as usize] as usize] = true;
+        }
     }
 
     fn free_velocities(&mut self, bed: &Bed) {
@@ -359,7 +421,7 @@ impl Solver {
         }
     }
 
-    fn solve<O: Observer>(&mut self, obs: &mut O) -> (u32, f64, bool) {
+    fn solve<O: Observer>(&mut self, bed_radius: &[f64], obs: &mut O) -> (u32, f64, bool) {
         let nc = self.contacts.len();
         if nc == 0 {
             return (0, 0.0, true);
@@ -368,9 +430,22 @@ impl Solver {
         self.order.extend(0..nc as u32);
         let law = self.params.law;
         let scale = self.params.impulse_scale;
+        let vscale = self.params.gravity * self.params.dt;
         let mut residual = f64::INFINITY;
         let mut sweeps = 0;
         let want_sweeps = obs.wants_cd_sweeps();
+        // Active-set Gauss–Seidel: the first sweep visits every contact; a
+        // later sweep visits only contacts sharing a body with one whose
+        // impulse changed by more than a tenth of the tolerance in the sweep
+        // before. A skipped contact sees neighbours that moved by less than
+        // that, so the converged solution is the same to the tolerance, and a
+        // static bed costs one sweep while the impact of a new disk is
+        // resolved where it happens.
+        let wake = 0.1 * self.params.tolerance * scale;
+        self.active.clear();
+        self.active.resize(nc, true);
+        self.next_active.clear();
+        self.next_active.resize(nc, false);
         while sweeps < self.params.max_sweeps {
             sweeps += 1;
             if self.params.shuffle {
@@ -379,14 +454,28 @@ impl Solver {
                     self.order.swap(i, j);
                 }
             }
-            let (mut sum2, mut max) = (0.0f64, 0.0f64);
+            // Convergence compares the velocities with those two sweeps ago,
+            // after the last sweep of the same direction: where the law's
+            // solution is not unique (non-associated rolling bound, tiny open
+            // gaps) forward and backward sweeps may settle on two neighbouring
+            // solutions and alternate between them for ever.
+            if sweeps % 2 == 1 {
+                self.v_prev.clear();
+                self.v_prev.extend_from_slice(&self.v);
+                self.omega_prev.clear();
+                self.omega_prev.extend_from_slice(&self.omega);
+            }
             // Symmetric Gauss–Seidel: odd sweeps go forward (contacts sorted
             // bottom-up by the upper disk's index), even sweeps backward, so a
             // load on top reaches the bottom of a chain in one sweep instead of
             // one contact per sweep.
             let backward = sweeps % 2 == 0;
+            let mut any = false;
             for idx in 0..nc {
                 let k = self.order[if backward { nc - 1 - idx } else { idx }] as usize;
+                if !self.active[k] {
+                    continue;
+                }
                 let c = self.contacts[k];
                 let u = self.local_velocity(&c);
                 let w = &c.w;
@@ -405,22 +494,50 @@ impl Solver {
                 ck.status = status;
                 let dm = d[2] / c.r_roll;
                 let change2 = d[0] * d[0] + d[1] * d[1] + dm * dm;
-                sum2 += change2;
-                max = max.max(change2);
+                if change2 > wake * wake {
+                    any = true;
+                    self.wake_contacts_of(c.a as usize);
+                    if let Other::Body(j) = c.b {
+                        self.wake_contacts_of(j);
+                    }
+                }
             }
-            residual = match self.params.norm {
-                Norm::Max => max.sqrt() / scale,
-                Norm::Quad => (sum2 / nc as f64).sqrt() / scale,
-            };
+            std::mem::swap(&mut self.active, &mut self.next_active);
+            self.next_active.fill(false);
+            // A forward–backward pair is the unit of convergence.
+            let pair_done = sweeps % 2 == 0 || !any;
+            if pair_done {
+                residual = if any { self.velocity_change(bed_radius) / vscale } else { 0.0 };
+            }
             if want_sweeps {
-                let views: Vec<CdContactView> = Vec::new();
-                obs.cd_sweep(&CdSweepView { step: self.step_index + 1, sweep: sweeps, residual, contacts: &views });
+                self.build_views_from_contacts();
+                obs.cd_sweep(&CdSweepView { step: self.step_index + 1, sweep: sweeps, residual, contacts: &self.views });
             }
-            if residual <= self.params.tolerance {
+            if pair_done && residual <= self.params.tolerance {
                 return (sweeps, residual, true);
             }
         }
         (sweeps, residual, false)
+    }
+
+    /// Norm of the body-velocity change over the last sweep (m/s).
+    fn velocity_change(&self, radius: &[f64]) -> f64 {
+        let (mut max, mut sum2, mut n) = (0.0f64, 0.0f64, 0usize);
+        for i in 0..self.v.len() {
+            if self.inv_m[i] == 0.0 {
+                continue;
+            }
+            let dv = (self.v[i] - self.v_prev[i]).length() + radius[i] * (self.omega[i] - self.omega_prev[i]).abs();
+            if dv > 0.0 {
+                max = max.max(dv);
+                sum2 += dv * dv;
+                n += 1;
+            }
+        }
+        match self.params.norm {
+            Norm::Max => max,
+            Norm::Quad => (sum2 / n.max(1) as f64).sqrt(),
+        }
     }
 
     fn integrate(&mut self, bed: &mut Bed) {
@@ -435,6 +552,25 @@ impl Solver {
     fn store_impulses(&mut self) {
         self.warm.clear();
         self.warm.extend(self.contacts.iter().filter(|c| c.r[0] > 0.0).map(|c| (c.key, c.r)));
+    }
+
+    /// Sweep views carry impulses and statuses only (positions are those of
+    /// the step's start).
+    fn build_views_from_contacts(&mut self) {
+        self.views.clear();
+        for c in &self.contacts {
+            self.views.push(CdContactView {
+                a: c.a as usize,
+                b: c.b,
+                point: DVec2::ZERO,
+                normal: c.n,
+                gap: c.gap,
+                rn: c.r[0],
+                rt: c.r[1],
+                m: c.r[2],
+                status: c.status,
+            });
+        }
     }
 
     fn build_views(&mut self, bed: &Bed, wanted: bool) {
