@@ -79,6 +79,7 @@ pub struct CdStepView<'a> {
     pub max_speed: f64,
     pub bed: &'a Bed,
     pub velocities: &'a [DVec2],
+    pub omegas: &'a [f64],
     pub contacts: &'a [CdContactView],
 }
 

@@ -68,6 +68,17 @@ pub struct DiskSpec {
     pub density: f64,
 }
 
+/// CD: what must be at rest before the next disk is released.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum NextRelease {
+    /// Every disk of the bed slower than `rest_speed`.
+    BedAtRest,
+    /// The last released disk slower than `rest_speed` (slow collective
+    /// motions elsewhere in the bed go on meanwhile).
+    DiskAtRest,
+}
+
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ReleaseSpec {
@@ -77,8 +88,9 @@ pub struct ReleaseSpec {
     /// CD: gap between the released disk's bottom and the highest disk top
     /// under it, in diameters.
     pub height_d: f64,
-    /// CD: the next disk is released when every disk is slower than this
-    /// (m/s)...
+    /// CD: what must be at rest before the next release.
+    pub next_when: NextRelease,
+    /// CD: "at rest" means slower than this (m/s, |v| + r|ω|) for 10 steps...
     pub rest_speed: f64,
     /// ...or when this much simulated time has passed since the last release (s).
     pub max_wait_s: f64,
@@ -153,7 +165,7 @@ impl Default for DiskSpec {
 }
 impl Default for ReleaseSpec {
     fn default() -> Self {
-        ReleaseSpec { seed: 1, height_d: 0.1, rest_speed: 0.003, max_wait_s: 1.0, settle_cap_s: 20.0 }
+        ReleaseSpec { seed: 1, height_d: 0.1, next_when: NextRelease::BedAtRest, rest_speed: 0.003, max_wait_s: 1.0, settle_cap_s: 20.0 }
     }
 }
 impl Default for Effects {

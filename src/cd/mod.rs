@@ -24,7 +24,7 @@ pub mod law;
 use crate::bed::{Bed, Other};
 use crate::observer::{CdContactView, CdStepView, CdSweepView, ContactStatus, Observer};
 use crate::release::TieBreak;
-use crate::scene::Scene;
+use crate::scene::{NextRelease, Scene};
 use glam::DVec2;
 use law::{Delassus, Law, Local};
 use serde::{Deserialize, Serialize};
@@ -269,6 +269,7 @@ impl Solver {
             max_speed: vmax,
             bed,
             velocities: &self.v,
+            omegas: &self.omega,
             contacts: &self.views,
         });
         stats
@@ -640,12 +641,29 @@ pub const REST_STEPS: u32 = 10;
 /// [`REST_STEPS`] steps) or `cap_s` of simulated time has passed. Returns
 /// whether it came to rest.
 pub fn settle<O: Observer>(solver: &mut Solver, bed: &mut Bed, stats: &mut CdStats, rest_speed: f64, cap_s: f64, obs: &mut O) -> bool {
+    settle_until(solver, bed, stats, None, rest_speed, cap_s, obs)
+}
+
+/// Like [`settle`], but with `watch = Some(i)` only body `i` must be at rest.
+pub fn settle_until<O: Observer>(
+    solver: &mut Solver,
+    bed: &mut Bed,
+    stats: &mut CdStats,
+    watch: Option<usize>,
+    rest_speed: f64,
+    cap_s: f64,
+    obs: &mut O,
+) -> bool {
     let t0 = solver.time;
     let mut quiet = 0;
     loop {
         let s = solver.step(bed, obs);
         stats.add(&s, solver.params.dt);
-        quiet = if at_rest(s.max_speed, rest_speed) { quiet + 1 } else { 0 };
+        let speed = match watch {
+            None => s.max_speed,
+            Some(i) => solver.v[i].length() + bed.radius[i] * solver.omega[i].abs(),
+        };
+        quiet = if at_rest(speed, rest_speed) { quiet + 1 } else { 0 };
         if quiet >= REST_STEPS {
             return true;
         }
@@ -671,7 +689,11 @@ pub fn deposit<O: Observer>(scene: &Scene, obs: &mut O) -> anyhow::Result<(Bed, 
         obs.disk_released(k, at);
         bed.push(at, r);
         solver.sync_bodies(&bed);
-        settle(&mut solver, &mut bed, &mut stats, scene.release.rest_speed, scene.release.max_wait_s, obs);
+        let watch = match scene.release.next_when {
+            NextRelease::BedAtRest => None,
+            NextRelease::DiskAtRest => Some(bed.len() - 1),
+        };
+        settle_until(&mut solver, &mut bed, &mut stats, watch, scene.release.rest_speed, scene.release.max_wait_s, obs);
         obs.disk_deposited(k, &bed);
     }
     stats.settled = settle(&mut solver, &mut bed, &mut stats, scene.release.rest_speed, scene.release.settle_cap_s, obs);
