@@ -18,7 +18,9 @@ fn ca_1000(c: &mut Criterion) {
     let mut g = c.benchmark_group("ca_1000_disks");
     for tc in [0.0, 40.0, 90.0] {
         let s = scene(tc, 1000, 32.0);
-        g.bench_function(format!("theta_c_{tc}"), |b| b.iter(|| deposit_ca(black_box(&s), &mut ()).unwrap()));
+        g.bench_function(format!("theta_c_{tc}"), |b| {
+            b.iter(|| deposit_ca(black_box(&s), &mut ()).unwrap())
+        });
     }
     g.finish();
 }
@@ -28,7 +30,9 @@ fn ca_million(c: &mut Criterion) {
     g.sample_size(10).measurement_time(Duration::from_secs(20));
     for n in [100_000i64, 1_000_000] {
         let s = scene(40.0, n, 1000.0);
-        g.bench_function(format!("n_{n}_width_1000"), |b| b.iter(|| deposit_ca(black_box(&s), &mut ()).unwrap()));
+        g.bench_function(format!("n_{n}_width_1000"), |b| {
+            b.iter(|| deposit_ca(black_box(&s), &mut ()).unwrap())
+        });
     }
     g.finish();
 }

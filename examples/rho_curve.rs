@@ -3,7 +3,10 @@
 //! `cargo run --release --example rho_curve -- [SEEDS]`
 use granrec::{deposition, scene::Scene};
 fn main() {
-    let seeds: u64 = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(30);
+    let seeds: u64 = std::env::args()
+        .nth(1)
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(30);
     println!("theta_c  rho_mean  rho_sem   z      a      theta1");
     for k in 0..=9 {
         let mut rho = Vec::new();
@@ -21,6 +24,13 @@ fn main() {
         let n = rho.len() as f64;
         let m = rho.iter().sum::<f64>() / n;
         let sd = (rho.iter().map(|r| (r - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
-        println!("{:7.0}  {m:.4}    {:.4}   {:.3}  {:.3}  {:.2}", 10.0 * k as f64, sd / n.sqrt(), z / n, a / n, t1 / n);
+        println!(
+            "{:7.0}  {m:.4}    {:.4}   {:.3}  {:.3}  {:.2}",
+            10.0 * k as f64,
+            sd / n.sqrt(),
+            z / n,
+            a / n,
+            t1 / n
+        );
     }
 }

@@ -98,7 +98,9 @@ impl Bed {
 
     /// Height of the substrate's top: the row disks' tops, or the floor.
     pub fn substrate_top(&self) -> f64 {
-        (0..self.n_fixed).map(|i| self.pos[i].y + self.radius[i]).fold(0.0, f64::max)
+        (0..self.n_fixed)
+            .map(|i| self.pos[i].y + self.radius[i])
+            .fold(0.0, f64::max)
     }
 
     /// Rebuilds the grid after disks moved (contact dynamics).
@@ -129,9 +131,21 @@ impl Bed {
 
     /// Calls `f` for every contact of body `a` with gap below `tol`.
     pub fn contacts_of(&self, a: usize, tol: f64, mut f: impl FnMut(Contact)) {
-        self.touching(self.pos[a], self.radius[a], tol, Some(a), |b, normal, gap, shift| {
-            f(Contact { a, b, normal, gap, shift })
-        });
+        self.touching(
+            self.pos[a],
+            self.radius[a],
+            tol,
+            Some(a),
+            |b, normal, gap, shift| {
+                f(Contact {
+                    a,
+                    b,
+                    normal,
+                    gap,
+                    shift,
+                })
+            },
+        );
     }
 
     /// Calls `f(other, normal, gap, shift)` for every body or floor within
@@ -195,14 +209,15 @@ impl Bed {
             if row_top < top {
                 break;
             }
-            self.grid.for_each_in_row(row as usize, x - r, x + r, |b, shift| {
-                let b = b as usize;
-                let dx = x - (self.pos[b].x + shift);
-                let rb = self.radius[b];
-                if dx.abs() < rb {
-                    top = top.max(self.pos[b].y + (rb * rb - dx * dx).sqrt());
-                }
-            });
+            self.grid
+                .for_each_in_row(row as usize, x - r, x + r, |b, shift| {
+                    let b = b as usize;
+                    let dx = x - (self.pos[b].x + shift);
+                    let rb = self.radius[b];
+                    if dx.abs() < rb {
+                        top = top.max(self.pos[b].y + (rb * rb - dx * dx).sqrt());
+                    }
+                });
             row -= 1;
         }
         top

@@ -54,7 +54,11 @@ pub struct CaParams {
 
 impl CaParams {
     pub fn from_scene(scene: &Scene) -> Self {
-        CaParams { theta_c: scene.theta_c(), contact_tol: 1e-9 * scene.diameter(), max_steps: 100_000 }
+        CaParams {
+            theta_c: scene.theta_c(),
+            contact_tol: 1e-9 * scene.diameter(),
+            max_steps: 100_000,
+        }
     }
 }
 
@@ -71,7 +75,11 @@ struct Touch {
 fn touches(bed: &Bed, p: DVec2, r: f64, tol: f64, out: &mut Vec<Touch>) {
     out.clear();
     bed.touching(p, r, tol, None, |other, normal, _gap, shift| {
-        out.push(Touch { other, shift, theta: angle_from_vertical(normal) });
+        out.push(Touch {
+            other,
+            shift,
+            theta: angle_from_vertical(normal),
+        });
     });
 }
 
@@ -80,8 +88,14 @@ fn touches(bed: &Bed, p: DVec2, r: f64, tol: f64, out: &mut Vec<Touch>) {
 enum Decision {
     Freeze(CaRule),
     /// Rule 2, with the indices of the two supports.
-    Pocket { left: usize, right: usize },
-    Rotate { pivot: usize, dir: f64 },
+    Pocket {
+        left: usize,
+        right: usize,
+    },
+    Rotate {
+        pivot: usize,
+        dir: f64,
+    },
     Fall,
 }
 
@@ -90,17 +104,35 @@ fn decide(t: &[Touch], theta_c: f64, tie: &mut TieBreak) -> Decision {
         return Decision::Freeze(CaRule::Floor);
     }
     // Rule 1: sticking on the most vertical contact below θc.
-    if let Some(c) = t.iter().filter(|c| c.theta.abs() < theta_c).min_by(|a, b| a.theta.abs().total_cmp(&b.theta.abs())) {
-        return Decision::Freeze(CaRule::Stick { on: c.other, theta: c.theta });
+    if let Some(c) = t
+        .iter()
+        .filter(|c| c.theta.abs() < theta_c)
+        .min_by(|a, b| a.theta.abs().total_cmp(&b.theta.abs()))
+    {
+        return Decision::Freeze(CaRule::Stick {
+            on: c.other,
+            theta: c.theta,
+        });
     }
     // Rule 2: supports on both sides, upward vertical strictly inside the
     // cone. The most vertical contact on each side gives the smallest
     // θa − θb: if that pair fails, every pair does.
-    let a = t.iter().enumerate().filter(|(_, c)| c.theta > 0.0).min_by(|x, y| x.1.theta.total_cmp(&y.1.theta));
-    let b = t.iter().enumerate().filter(|(_, c)| c.theta < 0.0).max_by(|x, y| x.1.theta.total_cmp(&y.1.theta));
+    let a = t
+        .iter()
+        .enumerate()
+        .filter(|(_, c)| c.theta > 0.0)
+        .min_by(|x, y| x.1.theta.total_cmp(&y.1.theta));
+    let b = t
+        .iter()
+        .enumerate()
+        .filter(|(_, c)| c.theta < 0.0)
+        .max_by(|x, y| x.1.theta.total_cmp(&y.1.theta));
     if let (Some((ia, ta)), Some((ib, tb))) = (a, b) {
         if ta.theta - tb.theta < std::f64::consts::PI {
-            return Decision::Pocket { left: ia, right: ib };
+            return Decision::Pocket {
+                left: ia,
+                right: ib,
+            };
         }
     }
     // Rule 3: pivot on the most vertical support.
@@ -113,7 +145,11 @@ fn decide(t: &[Touch], theta_c: f64, tie: &mut TieBreak) -> Decision {
         return Decision::Fall; // rule 4
     };
     // A direction is open when it separates from every other contact.
-    let open = |s: f64| t.iter().enumerate().all(|(j, c)| j == k || s * (c.theta - p.theta).sin() >= -1e-12);
+    let open = |s: f64| {
+        t.iter()
+            .enumerate()
+            .all(|(j, c)| j == k || s * (c.theta - p.theta).sin() >= -1e-12)
+    };
     let dir = if p.theta > 0.0 {
         1.0
     } else if p.theta < 0.0 {
@@ -128,8 +164,15 @@ fn decide(t: &[Touch], theta_c: f64, tie: &mut TieBreak) -> Decision {
     };
     if dir == 0.0 || !open(dir) {
         // Blocked both ways: wedged, hence a local minimum.
-        let other = t.iter().enumerate().find(|(j, _)| *j != k).map_or(p.other, |(_, c)| c.other);
-        return Decision::Freeze(CaRule::LocalMinimum { left: p.other, right: other });
+        let other = t
+            .iter()
+            .enumerate()
+            .find(|(j, _)| *j != k)
+            .map_or(p.other, |(_, c)| c.other);
+        return Decision::Freeze(CaRule::LocalMinimum {
+            left: p.other,
+            right: other,
+        });
     }
     match p.other {
         Other::Body(_) => Decision::Rotate { pivot: k, dir },
@@ -139,7 +182,9 @@ fn decide(t: &[Touch], theta_c: f64, tie: &mut TieBreak) -> Decision {
 
 /// The position touching both `a` and `b` exactly that is nearest to `p`.
 fn pocket(bed: &Bed, p: DVec2, r: f64, a: Touch, b: Touch) -> Option<DVec2> {
-    let (Other::Body(ia), Other::Body(ib)) = (a.other, b.other) else { return None };
+    let (Other::Body(ia), Other::Body(ib)) = (a.other, b.other) else {
+        return None;
+    };
     let ca = bed.pos[ia] + DVec2::new(a.shift, 0.0);
     let cb = bed.pos[ib] + DVec2::new(b.shift, 0.0);
     let (ra, rb) = (r + bed.radius[ia], r + bed.radius[ib]);
@@ -155,7 +200,11 @@ fn pocket(bed: &Bed, p: DVec2, r: f64, a: Touch, b: Touch) -> Option<DVec2> {
     let foot = ca + m * u;
     let perp = DVec2::new(-u.y, u.x);
     let (q1, q2) = (foot + h * perp, foot - h * perp);
-    Some(if (q1 - p).length_squared() <= (q2 - p).length_squared() { q1 } else { q2 })
+    Some(if (q1 - p).length_squared() <= (q2 - p).length_squared() {
+        q1
+    } else {
+        q2
+    })
 }
 
 /// Lands a disk falling from `from` straight down; `exclude` are contacts
@@ -171,28 +220,34 @@ fn fall(bed: &Bed, from: DVec2, r: f64, exclude: &[Touch], tol: f64) -> Result<f
             if (row as f64 + 1.0) * h + reach < best {
                 break;
             }
-            bed.grid.for_each_in_row(row as usize, from.x - reach, from.x + reach, |b, shift| {
-                let b = b as usize;
-                let dx = from.x - (bed.pos[b].x + shift);
-                let rr = r + bed.radius[b];
-                // A body grazed within the tolerance is passed (see
-                // `geometry::arc_entry`), not landed on at a √ε angle.
-                if dx.abs() >= rr - tol {
-                    return;
-                }
-                if exclude.iter().any(|e| e.other == Other::Body(b) && (e.shift - shift).abs() < 0.5 * bed.width) {
-                    return;
-                }
-                let yl = bed.pos[b].y + (rr * rr - dx * dx).sqrt();
-                if yl <= from.y + tol && yl > best {
-                    best = yl;
-                }
-            });
+            bed.grid
+                .for_each_in_row(row as usize, from.x - reach, from.x + reach, |b, shift| {
+                    let b = b as usize;
+                    let dx = from.x - (bed.pos[b].x + shift);
+                    let rr = r + bed.radius[b];
+                    // A body grazed within the tolerance is passed (see
+                    // `geometry::arc_entry`), not landed on at a √ε angle.
+                    if dx.abs() >= rr - tol {
+                        return;
+                    }
+                    if exclude.iter().any(|e| {
+                        e.other == Other::Body(b) && (e.shift - shift).abs() < 0.5 * bed.width
+                    }) {
+                        return;
+                    }
+                    let yl = bed.pos[b].y + (rr * rr - dx * dx).sqrt();
+                    if yl <= from.y + tol && yl > best {
+                        best = yl;
+                    }
+                });
             row -= 1;
         }
     }
     if best == f64::NEG_INFINITY {
-        bail!("a disk released at x = {} found nothing below it (substrate missing?)", from.x);
+        bail!(
+            "a disk released at x = {} found nothing below it (substrate missing?)",
+            from.x
+        );
     }
     Ok(best.min(from.y))
 }
@@ -203,7 +258,11 @@ pub fn landing_height(bed: &Bed, x: f64, r: f64) -> Result<f64> {
     let x = wrap_x(x, bed.width);
     let reach = r + bed.max_radius;
     let top = bed.grid.top_in(x - reach, x + reach);
-    let y0 = if top.is_finite() { top + reach + r } else { r + r };
+    let y0 = if top.is_finite() {
+        top + reach + r
+    } else {
+        r + r
+    };
     fall(bed, DVec2::new(x, y0), r, &[], 1e-9 * r)
 }
 
@@ -230,7 +289,11 @@ pub fn deposit<O: Observer>(
     // the release height changes nothing but the work of the search.
     let reach = r + bed.max_radius;
     let top = bed.grid.top_in(x - reach, x + reach);
-    let y0 = if top.is_finite() { top + reach + r } else { r + r };
+    let y0 = if top.is_finite() {
+        top + reach + r
+    } else {
+        r + r
+    };
     let start = DVec2::new(x, y0);
     obs.disk_released(particle, start);
     let mut p = DVec2::new(x, fall(bed, start, r, &[], tol)?);
@@ -241,7 +304,10 @@ pub fn deposit<O: Observer>(
     loop {
         stats.steps += 1;
         if stats.steps > params.max_steps {
-            bail!("CA relaxation of disk {particle} did not end within {} steps", params.max_steps);
+            bail!(
+                "CA relaxation of disk {particle} did not end within {} steps",
+                params.max_steps
+            );
         }
         touches(bed, p, r, tol, &mut t);
         match decide(&t, params.theta_c, tie) {
@@ -259,7 +325,10 @@ pub fn deposit<O: Observer>(
                         p = DVec2::new(wrap_x(q.x, bed.width), q.y);
                     }
                 }
-                let rule = CaRule::LocalMinimum { left: ta.other, right: tb.other };
+                let rule = CaRule::LocalMinimum {
+                    left: ta.other,
+                    right: tb.other,
+                };
                 obs.ca_step(particle, &rule, p);
                 let i = bed.push(p, r);
                 obs.disk_deposited(particle, bed);
@@ -279,16 +348,31 @@ pub fn deposit<O: Observer>(
             }
             Decision::Rotate { pivot, dir } => {
                 let pv = t[pivot];
-                let Other::Body(pb) = pv.other else { unreachable!() };
+                let Other::Body(pb) = pv.other else {
+                    unreachable!()
+                };
                 let c = bed.pos[pb] + DVec2::new(pv.shift, 0.0);
                 let big_r = r + bed.radius[pb];
                 let theta0 = pv.theta;
                 let (adv, hit) = first_hit(bed, c, big_r, theta0, dir, r, &t, pv, tol);
                 // At the horizontal, place the disk exactly beside its pivot.
-                let theta = if hit.is_none() { dir * FRAC_PI_2 } else { theta0 + dir * adv };
+                let theta = if hit.is_none() {
+                    dir * FRAC_PI_2
+                } else {
+                    theta0 + dir * adv
+                };
                 let q = c + big_r * unit_at(theta);
                 let q = DVec2::new(wrap_x(q.x, bed.width), q.y);
-                obs.ca_step(particle, &CaRule::Rotate { pivot: pb, from: theta0, to: theta, hit }, q);
+                obs.ca_step(
+                    particle,
+                    &CaRule::Rotate {
+                        pivot: pb,
+                        from: theta0,
+                        to: theta,
+                        hit,
+                    },
+                    q,
+                );
                 p = q;
             }
         }
@@ -320,11 +404,15 @@ fn first_hit(
     // Shifts in `current` are relative to the disk centre, which is within
     // big_r of c: compare image positions, not raw shifts.
     let is_current = |b: usize, shift: f64| {
-        current.iter().any(|e| e.other == Other::Body(b) && (e.shift - shift).abs() < 0.5 * bed.width)
+        current
+            .iter()
+            .any(|e| e.other == Other::Body(b) && (e.shift - shift).abs() < 0.5 * bed.width)
     };
     bed.grid.for_each_near(c, reach, |b, shift| {
         let b = b as usize;
-        if (Other::Body(b) == pivot.other && (shift - pivot.shift).abs() < 0.5 * bed.width) || is_current(b, shift) {
+        if (Other::Body(b) == pivot.other && (shift - pivot.shift).abs() < 0.5 * bed.width)
+            || is_current(b, shift)
+        {
             return;
         }
         let d = bed.pos[b] + DVec2::new(shift, 0.0) - c;
@@ -357,7 +445,11 @@ mod tests {
     use super::*;
 
     fn touch(theta_deg: f64, b: usize) -> Touch {
-        Touch { other: Other::Body(b), shift: 0.0, theta: theta_deg.to_radians() }
+        Touch {
+            other: Other::Body(b),
+            shift: 0.0,
+            theta: theta_deg.to_radians(),
+        }
     }
 
     #[test]
@@ -365,26 +457,56 @@ mod tests {
         let mut tie = TieBreak::new(1);
         let tc = 30f64.to_radians();
         // Rule 1: a contact below θc sticks even when another would roll.
-        assert!(matches!(decide(&[touch(20.0, 0), touch(60.0, 1)], tc, &mut tie), Decision::Freeze(CaRule::Stick { .. })));
+        assert!(matches!(
+            decide(&[touch(20.0, 0), touch(60.0, 1)], tc, &mut tie),
+            Decision::Freeze(CaRule::Stick { .. })
+        ));
         // Rule 2: supports on both sides.
-        assert_eq!(decide(&[touch(50.0, 0), touch(-40.0, 1)], tc, &mut tie), Decision::Pocket { left: 0, right: 1 });
+        assert_eq!(
+            decide(&[touch(50.0, 0), touch(-40.0, 1)], tc, &mut tie),
+            Decision::Pocket { left: 0, right: 1 }
+        );
         // Rule 3: both on one side: pivot on the smaller |θ|, rolling towards +θ.
-        assert_eq!(decide(&[touch(70.0, 0), touch(40.0, 1)], tc, &mut tie), Decision::Rotate { pivot: 1, dir: 1.0 });
-        assert_eq!(decide(&[touch(-45.0, 0)], tc, &mut tie), Decision::Rotate { pivot: 0, dir: -1.0 });
+        assert_eq!(
+            decide(&[touch(70.0, 0), touch(40.0, 1)], tc, &mut tie),
+            Decision::Rotate { pivot: 1, dir: 1.0 }
+        );
+        assert_eq!(
+            decide(&[touch(-45.0, 0)], tc, &mut tie),
+            Decision::Rotate {
+                pivot: 0,
+                dir: -1.0
+            }
+        );
         // Rule 4: only a side contact left.
         assert_eq!(decide(&[touch(90.0, 0)], tc, &mut tie), Decision::Fall);
         // Wedged under an overhang: a support at 40° and a contact above-right at −120°.
-        assert_eq!(decide(&[touch(40.0, 0), touch(-120.0, 1)], tc, &mut tie), Decision::Pocket { left: 0, right: 1 });
+        assert_eq!(
+            decide(&[touch(40.0, 0), touch(-120.0, 1)], tc, &mut tie),
+            Decision::Pocket { left: 0, right: 1 }
+        );
         // Contact above-right at −160° does not balance: 40 + 160 > 180.
-        assert_eq!(decide(&[touch(40.0, 0), touch(-160.0, 1)], tc, &mut tie), Decision::Rotate { pivot: 0, dir: 1.0 });
+        assert_eq!(
+            decide(&[touch(40.0, 0), touch(-160.0, 1)], tc, &mut tie),
+            Decision::Rotate { pivot: 0, dir: 1.0 }
+        );
     }
 
     #[test]
     fn exactly_on_top_direction_is_forced_or_tossed() {
         let mut tie = TieBreak::new(3);
         // Another contact at 40° forces rolling towards +θ (away from it).
-        assert_eq!(decide(&[touch(0.0, 0), touch(40.0, 1)], 0.0, &mut tie), Decision::Rotate { pivot: 0, dir: 1.0 });
-        assert_eq!(decide(&[touch(0.0, 0), touch(-40.0, 1)], 0.0, &mut tie), Decision::Rotate { pivot: 0, dir: -1.0 });
+        assert_eq!(
+            decide(&[touch(0.0, 0), touch(40.0, 1)], 0.0, &mut tie),
+            Decision::Rotate { pivot: 0, dir: 1.0 }
+        );
+        assert_eq!(
+            decide(&[touch(0.0, 0), touch(-40.0, 1)], 0.0, &mut tie),
+            Decision::Rotate {
+                pivot: 0,
+                dir: -1.0
+            }
+        );
         // Alone on top: the coin decides, both sides occur, deterministically.
         let dirs: Vec<f64> = (0..64)
             .map(|_| match decide(&[touch(0.0, 0)], 0.0, &mut tie) {

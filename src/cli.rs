@@ -49,6 +49,9 @@ pub struct RunArgs {
     /// Do not print the metrics table.
     #[arg(long, short)]
     pub quiet: bool,
+    #[cfg(feature = "rerun")]
+    #[command(flatten)]
+    pub record: crate::record::RecordArgs,
 }
 
 impl RunArgs {
@@ -87,15 +90,75 @@ pub fn run_one(args: &RunArgs) -> Result<()> {
     // Open outputs before the work, so a bad path costs nothing.
     let json = args.metrics_json.as_deref().map(Sink::create).transpose()?;
     let json_to_stdout = matches!(json, Some(Sink::Stdout));
-    let out = deposition::run(&scene, &mut ())?;
+    let out = run_observed(args, &scene)?;
     if !args.quiet {
         let t = report::table(&scene, &out);
-        if json_to_stdout { eprint!("{t}") } else { print!("{t}") }
+        if json_to_stdout {
+            eprint!("{t}")
+        } else {
+            print!("{t}")
+        }
     }
     if let Some(sink) = json {
         sink.commit(report::to_json(&scene, &out).as_bytes())?;
     }
     Ok(())
+}
+
+/// Runs headless (observer `()`, no stream at all), or recorded when a
+/// recording flag is given.
+fn run_observed(args: &RunArgs, scene: &Scene) -> Result<deposition::RunOutput> {
+    #[cfg(feature = "rerun")]
+    if args.record.wanted() {
+        return run_recorded(args, scene);
+    }
+    let _ = args;
+    deposition::run(scene, &mut ())
+}
+
+#[cfg(feature = "rerun")]
+fn run_recorded(args: &RunArgs, scene: &Scene) -> Result<deposition::RunOutput> {
+    use anyhow::Context;
+    use std::sync::Arc;
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let stream = args.record.open(scene)?;
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let stop = stop.clone();
+        // Ctrl-C ends the run at the next disk or step; the stream is then
+        // flushed and dropped normally, so the file is complete.
+        ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed))
+            .context("installing the Ctrl-C handler")?;
+    }
+    let mut rec =
+        crate::record::Recorder::new(stream, args.record.level(), scene).with_stop_flag(stop);
+    let out = deposition::run(scene, &mut rec);
+    if let Some(e) = rec.error() {
+        eprintln!("granrec: warning: recording: {e}");
+    }
+    let logged = rec.finish()?;
+    let mut out = out;
+    if let Ok(o) = &mut out {
+        o.recording = Some(crate::report::RecordingInfo {
+            level: format!("{:?}", args.record.level()).to_lowercase(),
+            particles: logged.particles,
+            steps: logged.steps,
+            sweeps: logged.sweeps,
+            bed_frames: logged.bed_frames,
+        });
+    }
+    if let (Some(p), Ok(_)) = (&args.record.save, &out) {
+        let size = std::fs::metadata(p).map(|m| m.len()).unwrap_or(0);
+        eprintln!(
+            "granrec: recorded {} particles, {} steps, {} sweeps to {} ({:.1} MB)",
+            logged.particles,
+            logged.steps,
+            logged.sweeps,
+            p.display(),
+            size as f64 / 1e6
+        );
+    }
+    out
 }
 
 /// Parses the command line and runs it.

@@ -30,6 +30,8 @@ pub struct RunOutput {
     /// ca-relax: the CA packing's metrics before relaxation, and how far the
     /// disks moved.
     pub relax: Option<Relaxation>,
+    /// Filled in by the command line when the run was recorded.
+    pub recording: Option<crate::report::RecordingInfo>,
 }
 
 /// What CD relaxation did to a CA packing (Fig. 5b).
@@ -64,6 +66,9 @@ pub fn deposit_ca<O: Observer>(scene: &Scene, obs: &mut O) -> Result<(Bed, CaSta
         let x = release.next_x();
         let (_, s) = ca::deposit(&mut bed, k, x, r, &params, &mut tie, obs)?;
         stats.steps += s.steps as u64;
+        if obs.should_stop() {
+            return Err(crate::observer::Interrupted.into());
+        }
     }
     Ok((bed, stats))
 }
@@ -84,7 +89,7 @@ pub fn run<O: Observer>(scene: &Scene, obs: &mut O) -> Result<RunOutput> {
         Method::CaRelax => {
             let (mut bed, s) = deposit_ca(scene, obs)?;
             let before_bed = bed.clone();
-            let cd = crate::cd::relax(scene, &mut bed, obs);
+            let cd = crate::cd::relax(scene, &mut bed, obs)?;
             (bed, Some(s), Some(cd), Some(before_bed))
         }
     };
@@ -93,7 +98,9 @@ pub fn run<O: Observer>(scene: &Scene, obs: &mut O) -> Result<RunOutput> {
     let metrics = metrics::measure(&bed, scene.diameter(), metric_contact_tol(scene));
     let relax = before.map(|b| {
         let d = scene.diameter();
-        let disp: Vec<f64> = (b.n_fixed..b.len()).map(|i| b.delta_to(&bed, i) / d).collect();
+        let disp: Vec<f64> = (b.n_fixed..b.len())
+            .map(|i| b.delta_to(&bed, i) / d)
+            .collect();
         let n = disp.len().max(1) as f64;
         Relaxation {
             before: metrics::measure(&b, d, CaParams::from_scene(scene).contact_tol),
@@ -102,5 +109,13 @@ pub fn run<O: Observer>(scene: &Scene, obs: &mut O) -> Result<RunOutput> {
             moved_fraction: disp.iter().filter(|&&x| x > 0.01).count() as f64 / n,
         }
     });
-    Ok(RunOutput { bed, metrics, wall_s, ca, cd, relax })
+    Ok(RunOutput {
+        bed,
+        metrics,
+        wall_s,
+        ca,
+        cd,
+        relax,
+        recording: None,
+    })
 }

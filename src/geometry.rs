@@ -77,7 +77,15 @@ pub fn normalize_angle(theta: f64) -> f64 {
 /// The overlap arc is `(α − β, α + β)` with `α` the angle of `d` and
 /// `cos β = (r1² + |d|² − r2²) / (2 r1 |d|)` (law of cosines); moving with
 /// `dir = +1` it is entered at `α − β`, with `dir = −1` at `α + β`.
-pub fn arc_entry(theta0: f64, dir: f64, r1: f64, d: DVec2, r2: f64, slack: f64, graze: f64) -> Option<f64> {
+pub fn arc_entry(
+    theta0: f64,
+    dir: f64,
+    r1: f64,
+    d: DVec2,
+    r2: f64,
+    slack: f64,
+    graze: f64,
+) -> Option<f64> {
     let l = d.length();
     if l > r1 + r2 - graze || l <= (r1 - r2).abs() || l == 0.0 {
         return None;

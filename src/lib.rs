@@ -20,6 +20,8 @@ pub mod grid;
 pub mod metrics;
 pub mod observer;
 pub mod output;
+#[cfg(feature = "rerun")]
+pub mod record;
 pub mod release;
 pub mod report;
 pub mod scene;

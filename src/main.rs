@@ -15,13 +15,21 @@ fn main() -> ExitCode {
             }
             // clap's message spans several lines; its first says what is wrong.
             let text = e.to_string();
-            let first = text.lines().next().unwrap_or("invalid arguments").trim_start_matches("error: ");
+            let first = text
+                .lines()
+                .next()
+                .unwrap_or("invalid arguments")
+                .trim_start_matches("error: ");
             eprintln!("granrec: error: {first} (see granrec --help)");
             return ExitCode::from(2);
         }
     };
     match granrec::cli::main_with(cli) {
         Ok(()) => ExitCode::SUCCESS,
+        Err(e) if e.is::<granrec::observer::Interrupted>() => {
+            eprintln!("granrec: interrupted; the recording was closed cleanly");
+            ExitCode::from(130)
+        }
         Err(e) => {
             eprintln!("granrec: error: {}", format!("{e:#}").replace('\n', " "));
             ExitCode::FAILURE

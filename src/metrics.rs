@@ -114,12 +114,17 @@ pub fn contact_counts(bed: &Bed, contacts: &[Contact]) -> Vec<u32> {
 pub fn mean_surface(bed: &Bed, diameter: f64) -> f64 {
     let m = ((64.0 * bed.width / diameter).ceil() as usize).max(1);
     let dx = bed.width / m as f64;
-    (0..m).map(|k| bed.surface_at((k as f64 + 0.5) * dx)).sum::<f64>() / m as f64
+    (0..m)
+        .map(|k| bed.surface_at((k as f64 + 0.5) * dx))
+        .sum::<f64>()
+        / m as f64
 }
 
 /// Solid fraction of the band `[lo, hi]` (exact strip areas, all bodies).
 pub fn solid_fraction(bed: &Bed, lo: f64, hi: f64) -> f64 {
-    let area: f64 = (0..bed.len()).map(|i| disk_strip_area(bed.pos[i].y, bed.radius[i], lo, hi)).sum();
+    let area: f64 = (0..bed.len())
+        .map(|i| disk_strip_area(bed.pos[i].y, bed.radius[i], lo, hi))
+        .sum();
     area / (bed.width * (hi - lo))
 }
 
@@ -191,10 +196,18 @@ mod tests {
             full.add(t);
             half.add(t.abs());
         }
-        assert!((full.anisotropy() - 2.0 / 3.0).abs() < 1e-6, "{}", full.anisotropy());
+        assert!(
+            (full.anisotropy() - 2.0 / 3.0).abs() < 1e-6,
+            "{}",
+            full.anisotropy()
+        );
         assert!(full.major_angle().abs() < 1e-6);
         let want = 0.5 * 2f64.atan();
-        assert!((half.major_angle() - want).abs() < 1e-6, "{}", half.major_angle().to_degrees());
+        assert!(
+            (half.major_angle() - want).abs() < 1e-6,
+            "{}",
+            half.major_angle().to_degrees()
+        );
         assert!((want.to_degrees() - 31.717).abs() < 1e-3);
     }
 

@@ -21,7 +21,12 @@ pub enum CaRule {
     Floor,
     /// Rule 3: rotated downhill around `pivot` from `from` to `to` (contact
     /// angles); `hit` is the first new contact met, `None` at the horizontal.
-    Rotate { pivot: usize, from: f64, to: f64, hit: Option<Other> },
+    Rotate {
+        pivot: usize,
+        from: f64,
+        to: f64,
+        hit: Option<Other>,
+    },
     /// Rule 4: reached the horizontal, left its pivot and fell vertically.
     FallAgain { from: DVec2, to: DVec2 },
 }
@@ -38,7 +43,10 @@ impl CaRule {
     }
 
     pub fn is_freeze(&self) -> bool {
-        matches!(self, CaRule::Stick { .. } | CaRule::LocalMinimum { .. } | CaRule::Floor)
+        matches!(
+            self,
+            CaRule::Stick { .. } | CaRule::LocalMinimum { .. } | CaRule::Floor
+        )
     }
 }
 
@@ -122,7 +130,24 @@ pub trait Observer {
     fn phase(&mut self, name: &str, bed: &Bed) {}
     /// The run is over; `bed` is final.
     fn run_finished(&mut self, bed: &Bed) {}
+    /// Polled after every disk and every CD step: `true` ends the run early
+    /// with [`Interrupted`] (a recorder sets it on Ctrl-C).
+    fn should_stop(&self) -> bool {
+        false
+    }
 }
+
+/// The error a run ends with when its observer asked it to stop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Interrupted;
+
+impl std::fmt::Display for Interrupted {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("interrupted")
+    }
+}
+
+impl std::error::Error for Interrupted {}
 
 /// Headless: nothing is observed and nothing is paid.
 impl Observer for () {}
@@ -160,5 +185,8 @@ impl<O: Observer + ?Sized> Observer for &mut O {
     }
     fn run_finished(&mut self, bed: &Bed) {
         (**self).run_finished(bed)
+    }
+    fn should_stop(&self) -> bool {
+        (**self).should_stop()
     }
 }

@@ -9,7 +9,10 @@ use std::path::{Path, PathBuf};
 /// Where an output goes: a file, or standard output for `-`.
 pub enum Sink {
     Stdout,
-    File { dest: PathBuf, tmp: tempfile::NamedTempFile },
+    File {
+        dest: PathBuf,
+        tmp: tempfile::NamedTempFile,
+    },
 }
 
 impl Sink {
@@ -29,7 +32,10 @@ impl Sink {
             .prefix(".granrec-")
             .tempfile_in(&dir)
             .with_context(|| format!("cannot write output file {}", path.display()))?;
-        Ok(Sink::File { dest: path.to_path_buf(), tmp })
+        Ok(Sink::File {
+            dest: path.to_path_buf(),
+            tmp,
+        })
     }
 
     /// Writes the whole content and moves it into place.
@@ -42,9 +48,11 @@ impl Sink {
                 Ok(())
             }
             Sink::File { dest, mut tmp } => {
-                tmp.write_all(bytes).with_context(|| format!("writing {}", dest.display()))?;
+                tmp.write_all(bytes)
+                    .with_context(|| format!("writing {}", dest.display()))?;
                 tmp.as_file().sync_all().ok();
-                tmp.persist(&dest).with_context(|| format!("cannot write output file {}", dest.display()))?;
+                tmp.persist(&dest)
+                    .with_context(|| format!("cannot write output file {}", dest.display()))?;
                 Ok(())
             }
         }

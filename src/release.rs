@@ -24,7 +24,10 @@ pub struct ReleaseSequence {
 
 impl ReleaseSequence {
     pub fn new(seed: u64, width: f64) -> Self {
-        ReleaseSequence { rng: Pcg64::seed_from_u64(seed), width }
+        ReleaseSequence {
+            rng: Pcg64::seed_from_u64(seed),
+            width,
+        }
     }
 
     pub fn next_x(&mut self) -> f64 {
@@ -39,12 +42,18 @@ pub struct TieBreak {
 
 impl TieBreak {
     pub fn new(seed: u64) -> Self {
-        TieBreak { rng: Pcg64::seed_from_u64(seed ^ 0x7469_6562_7265_616b) }
+        TieBreak {
+            rng: Pcg64::seed_from_u64(seed ^ 0x7469_6562_7265_616b),
+        }
     }
 
     /// +1.0 or −1.0 with equal probability.
     pub fn sign(&mut self) -> f64 {
-        if self.rng.next_u64() >> 63 == 0 { 1.0 } else { -1.0 }
+        if self.rng.next_u64() >> 63 == 0 {
+            1.0
+        } else {
+            -1.0
+        }
     }
 
     /// Uniform in [0, 1), for shuffling.

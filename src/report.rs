@@ -25,7 +25,20 @@ pub struct RunRecord<'a> {
     pub cd: Option<&'a crate::cd::CdStats>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub relaxation: Option<&'a crate::deposition::Relaxation>,
+    /// What a recording holds (when the run was recorded).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub recording: Option<&'a RecordingInfo>,
     pub scene: &'a Scene,
+}
+
+/// Counts of what a recorded run logged, for checking the file against them.
+#[derive(Clone, Debug, Serialize)]
+pub struct RecordingInfo {
+    pub level: String,
+    pub particles: u64,
+    pub steps: u64,
+    pub sweeps: u64,
+    pub bed_frames: u64,
 }
 
 pub fn substrate_name(k: SubstrateKind) -> &'static str {
@@ -49,18 +62,23 @@ pub fn record<'a>(scene: &'a Scene, out: &'a RunOutput) -> RunRecord<'a> {
         ca_steps: out.ca.as_ref().map(|s| s.steps),
         cd: out.cd.as_ref(),
         relaxation: out.relax.as_ref(),
+        recording: out.recording.as_ref(),
         scene,
     }
 }
 
 pub fn to_json(scene: &Scene, out: &RunOutput) -> String {
-    let mut s = serde_json::to_string_pretty(&record(scene, out)).expect("a record always serialises");
+    let mut s =
+        serde_json::to_string_pretty(&record(scene, out)).expect("a record always serialises");
     s.push('\n');
     s
 }
 
 fn opt(v: Option<f64>, prec: usize) -> String {
-    v.map_or_else(|| "n/a (bed thinner than the band)".to_string(), |x| format!("{x:.prec$}"))
+    v.map_or_else(
+        || "n/a (bed thinner than the band)".to_string(),
+        |x| format!("{x:.prec$}"),
+    )
 }
 
 /// The table printed after a run.
@@ -77,10 +95,18 @@ pub fn table(scene: &Scene, out: &RunOutput) -> String {
         substrate_name(scene.substrate.kind),
         scene.seed()
     );
-    s += &format!("  solid fraction ρ        {}   (band {:.2}–{:.2} d)\n", opt(m.rho, 4), m.band_d[0], m.band_d[1]);
+    s += &format!(
+        "  solid fraction ρ        {}   (band {:.2}–{:.2} d)\n",
+        opt(m.rho, 4),
+        m.band_d[0],
+        m.band_d[1]
+    );
     s += &format!("  coordination z          {:.4}\n", m.z);
     s += &format!("  contacts                {}\n", m.contacts);
-    s += &format!("  anisotropy a            {:.4}   (major direction {:.1}°)\n", m.anisotropy, m.fabric_major_deg);
+    s += &format!(
+        "  anisotropy a            {:.4}   (major direction {:.1}°)\n",
+        m.anisotropy, m.fabric_major_deg
+    );
     s += &format!("  θ1 on [0°, 90°]         {:.2}°\n", m.theta1_deg);
     s += "  P_q  q = 0 … 6         ";
     for p in m.p_q {
@@ -94,13 +120,25 @@ pub fn table(scene: &Scene, out: &RunOutput) -> String {
     if let Some(cd) = &out.cd {
         s += &format!(
             "  CD steps                {} ({:.2} s simulated), sweeps/step {:.2} mean, {} max, {} unconverged\n",
-            cd.steps, cd.sim_time_s, cd.mean_sweeps_per_step, cd.max_sweeps_in_a_step, cd.unconverged_steps
+            cd.steps,
+            cd.sim_time_s,
+            cd.mean_sweeps_per_step,
+            cd.max_sweeps_in_a_step,
+            cd.unconverged_steps
         );
         s += &format!(
             "  CD final state          max speed {:.2e} m/s, kinetic energy {:.2e} J, {}\n",
             cd.final_max_speed,
             cd.final_kinetic_energy,
-            if cd.settled { "static" } else { "NOT static at the settle cap" }
+            if cd.settled {
+                "static"
+            } else {
+                "NOT static at the settle cap"
+            }
+        );
+        s += &format!(
+            "  CD final balance        force {:.1e} m g, torque {:.1e} m g r, overlap {:.1e} d\n",
+            cd.final_force_imbalance, cd.final_torque_imbalance, cd.final_max_overlap_d
         );
     }
     if let Some(r) = &out.relax {

@@ -155,22 +155,39 @@ impl Default for BoxSpec {
 }
 impl Default for SubstrateSpec {
     fn default() -> Self {
-        SubstrateSpec { kind: SubstrateKind::Row }
+        SubstrateSpec {
+            kind: SubstrateKind::Row,
+        }
     }
 }
 impl Default for DiskSpec {
     fn default() -> Self {
-        DiskSpec { count: 1000, diameter_m: 0.01, density: 1.0 }
+        DiskSpec {
+            count: 1000,
+            diameter_m: 0.01,
+            density: 1.0,
+        }
     }
 }
 impl Default for ReleaseSpec {
     fn default() -> Self {
-        ReleaseSpec { seed: 1, height_d: 0.1, next_when: NextRelease::BedAtRest, rest_speed: 0.003, max_wait_s: 1.0, settle_cap_s: 20.0 }
+        ReleaseSpec {
+            seed: 1,
+            height_d: 0.1,
+            next_when: NextRelease::BedAtRest,
+            rest_speed: 0.003,
+            max_wait_s: 1.0,
+            settle_cap_s: 20.0,
+        }
     }
 }
 impl Default for Effects {
     fn default() -> Self {
-        Effects { rolling_friction: true, sliding_friction: None, restitution: 0.0 }
+        Effects {
+            rolling_friction: true,
+            sliding_friction: None,
+            restitution: 0.0,
+        }
     }
 }
 impl Default for CdSpec {
@@ -203,7 +220,11 @@ impl Default for Scene {
 }
 
 fn check(ok: bool, field: &str, range: &str, value: impl std::fmt::Display) -> Result<()> {
-    if ok { Ok(()) } else { bail!("{field} = {value} is out of range: must be {range}") }
+    if ok {
+        Ok(())
+    } else {
+        bail!("{field} = {value} is out of range: must be {range}")
+    }
 }
 
 impl Scene {
@@ -216,7 +237,9 @@ impl Scene {
 
     pub fn from_toml(text: &str) -> Result<Scene> {
         toml::from_str::<Scene>(text).map_err(|e| {
-            let line = e.span().map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1);
+            let line = e
+                .span()
+                .map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1);
             let msg = e.message().replace('\n', " ");
             match line {
                 Some(l) => anyhow::anyhow!("line {l}: {msg}"),
@@ -232,40 +255,130 @@ impl Scene {
     /// Checks every value against its documented range.
     pub fn validate(&self) -> Result<()> {
         let t = self.theta_c_deg;
-        check(t.is_finite() && (0.0..=90.0).contains(&t), "theta_c_deg (--theta-c)", "in [0, 90] degrees", t)?;
+        check(
+            t.is_finite() && (0.0..=90.0).contains(&t),
+            "theta_c_deg (--theta-c)",
+            "in [0, 90] degrees",
+            t,
+        )?;
         let w = self.box_.width_d;
-        check(w.is_finite() && (2.0..=1e7).contains(&w), "box.width_d (--width)", "in [2, 1e7] diameters", w)?;
+        check(
+            w.is_finite() && (2.0..=1e7).contains(&w),
+            "box.width_d (--width)",
+            "in [2, 1e7] diameters",
+            w,
+        )?;
         let n = self.disks.count;
-        check((1..=100_000_000).contains(&n), "disks.count (--particles)", "in [1, 1e8]", n)?;
+        check(
+            (1..=100_000_000).contains(&n),
+            "disks.count (--particles)",
+            "in [1, 1e8]",
+            n,
+        )?;
         let d = self.disks.diameter_m;
-        check(d.is_finite() && d > 0.0 && d <= 1e3, "disks.diameter_m", "in (0, 1000] m", d)?;
+        check(
+            d.is_finite() && d > 0.0 && d <= 1e3,
+            "disks.diameter_m",
+            "in (0, 1000] m",
+            d,
+        )?;
         let rho = self.disks.density;
-        check(rho.is_finite() && rho > 0.0, "disks.density", "positive and finite", rho)?;
+        check(
+            rho.is_finite() && rho > 0.0,
+            "disks.density",
+            "positive and finite",
+            rho,
+        )?;
         let s = self.release.seed;
         check(s >= 0, "release.seed (--seed)", "a non-negative integer", s)?;
         let h = self.release.height_d;
-        check(h.is_finite() && (0.0..=1e3).contains(&h), "release.height_d", "in [0, 1000] diameters", h)?;
+        check(
+            h.is_finite() && (0.0..=1e3).contains(&h),
+            "release.height_d",
+            "in [0, 1000] diameters",
+            h,
+        )?;
         let v = self.release.rest_speed;
-        check(v.is_finite() && v > 0.0, "release.rest_speed", "positive and finite (m/s)", v)?;
+        check(
+            v.is_finite() && v > 0.0,
+            "release.rest_speed",
+            "positive and finite (m/s)",
+            v,
+        )?;
         let mw = self.release.max_wait_s;
-        check(mw.is_finite() && mw > 0.0, "release.max_wait_s", "positive and finite (s)", mw)?;
+        check(
+            mw.is_finite() && mw > 0.0,
+            "release.max_wait_s",
+            "positive and finite (s)",
+            mw,
+        )?;
         let sc = self.release.settle_cap_s;
-        check(sc.is_finite() && sc >= 0.0, "release.settle_cap_s", "non-negative and finite (s)", sc)?;
+        check(
+            sc.is_finite() && sc >= 0.0,
+            "release.settle_cap_s",
+            "non-negative and finite (s)",
+            sc,
+        )?;
         if let Some(mu) = self.effects.sliding_friction {
-            check(mu.is_finite() && mu >= 0.0, "effects.sliding_friction", "non-negative and finite (omit it for no sliding)", mu)?;
+            check(
+                mu.is_finite() && mu >= 0.0,
+                "effects.sliding_friction",
+                "non-negative and finite (omit it for no sliding)",
+                mu,
+            )?;
         }
         let e = self.effects.restitution;
-        check(e.is_finite() && (0.0..=1.0).contains(&e), "effects.restitution", "in [0, 1]", e)?;
+        check(
+            e.is_finite() && (0.0..=1.0).contains(&e),
+            "effects.restitution",
+            "in [0, 1]",
+            e,
+        )?;
         let c = &self.cd;
-        check(c.dt.is_finite() && c.dt > 0.0 && c.dt <= 1.0, "cd.dt", "in (0, 1] s", c.dt)?;
-        check(c.gravity.is_finite() && c.gravity > 0.0, "cd.gravity", "positive and finite (m/s²)", c.gravity)?;
-        check(c.vmax.is_finite() && c.vmax > 0.0, "cd.vmax", "positive and finite (m/s)", c.vmax)?;
+        check(
+            c.dt.is_finite() && c.dt > 0.0 && c.dt <= 1.0,
+            "cd.dt",
+            "in (0, 1] s",
+            c.dt,
+        )?;
+        check(
+            c.gravity.is_finite() && c.gravity > 0.0,
+            "cd.gravity",
+            "positive and finite (m/s²)",
+            c.gravity,
+        )?;
+        check(
+            c.vmax.is_finite() && c.vmax > 0.0,
+            "cd.vmax",
+            "positive and finite (m/s)",
+            c.vmax,
+        )?;
         // One step may move a disk by at most half a diameter, or contacts
         // would be missed (the alert distance must cover a step).
-        check(c.vmax * c.dt <= 0.5 * d, "cd.vmax", &format!("at most 0.5 d / dt = {} m/s", 0.5 * d / c.dt), c.vmax)?;
-        check(c.tolerance.is_finite() && c.tolerance > 0.0 && c.tolerance < 1.0, "cd.tolerance", "in (0, 1)", c.tolerance)?;
-        check((1..=1_000_000).contains(&c.max_sweeps), "cd.max_sweeps", "in [1, 1e6]", c.max_sweeps)?;
-        check(c.alert_d.is_finite() && c.alert_d > 0.0 && c.alert_d <= 1.0, "cd.alert_d", "in (0, 1] diameters", c.alert_d)?;
+        check(
+            c.vmax * c.dt <= 0.5 * d,
+            "cd.vmax",
+            &format!("at most 0.5 d / dt = {} m/s", 0.5 * d / c.dt),
+            c.vmax,
+        )?;
+        check(
+            c.tolerance.is_finite() && c.tolerance > 0.0 && c.tolerance < 1.0,
+            "cd.tolerance",
+            "in (0, 1)",
+            c.tolerance,
+        )?;
+        check(
+            (1..=1_000_000).contains(&c.max_sweeps),
+            "cd.max_sweeps",
+            "in [1, 1e6]",
+            c.max_sweeps,
+        )?;
+        check(
+            c.alert_d.is_finite() && c.alert_d > 0.0 && c.alert_d <= 1.0,
+            "cd.alert_d",
+            "in (0, 1] diameters",
+            c.alert_d,
+        )?;
         Ok(())
     }
 
@@ -334,7 +447,11 @@ mod tests {
             ("[release]\nseed = -1", "release.seed"),
         ];
         for (text, field) in cases {
-            let e = Scene::from_toml(text).unwrap().validate().unwrap_err().to_string();
+            let e = Scene::from_toml(text)
+                .unwrap()
+                .validate()
+                .unwrap_err()
+                .to_string();
             assert!(e.starts_with(field), "{text}: {e}");
             assert!(!e.contains('\n'));
         }

@@ -22,7 +22,16 @@ fn drop(bed: &mut Bed, s: &Scene, x_d: f64, seed: u64) -> (DVec2, Vec<CaRule>) {
     let params = CaParams::from_scene(s);
     let mut tie = TieBreak::new(seed);
     let mut rules = Rules::default();
-    let (i, _) = ca::deposit(bed, 0, x_d * s.diameter(), s.radius(), &params, &mut tie, &mut rules).unwrap();
+    let (i, _) = ca::deposit(
+        bed,
+        0,
+        x_d * s.diameter(),
+        s.radius(),
+        &params,
+        &mut tie,
+        &mut rules,
+    )
+    .unwrap();
     (bed.pos[i] / s.diameter(), rules.0)
 }
 
@@ -37,11 +46,16 @@ fn landing_on_two_disks_at_once_in_a_pocket() {
         let s = ca_scene(tc, 1, 0);
         let mut bed = Bed::new(&s);
         let (p, rules) = drop(&mut bed, &s, 1.0, 1);
-        assert!((p.x - 1.0).abs() < 1e-12 && (p.y - (0.5 + H)).abs() < 1e-12, "{p:?}");
+        assert!(
+            (p.x - 1.0).abs() < 1e-12 && (p.y - (0.5 + H)).abs() < 1e-12,
+            "{p:?}"
+        );
         assert_eq!(rules.len(), 1, "{rules:?}");
         let want_stick = tc > 30.0; // both contacts at ±30°
         match rules[0] {
-            CaRule::Stick { theta, .. } => assert!(want_stick && (theta.abs().to_degrees() - 30.0).abs() < 1e-9),
+            CaRule::Stick { theta, .. } => {
+                assert!(want_stick && (theta.abs().to_degrees() - 30.0).abs() < 1e-9)
+            }
             CaRule::LocalMinimum { left, right } => {
                 assert!(!want_stick);
                 assert_eq!((left, right), (Other::Body(0), Other::Body(1)));
@@ -61,15 +75,25 @@ fn landing_exactly_on_top_at_zero_angle_rolls_to_a_side_chosen_by_the_seeded_coi
         let s = ca_scene(0.0, 1, 0);
         let mut bed = Bed::new(&s);
         let (p, rules) = drop(&mut bed, &s, 0.5, seed);
-        assert!(matches!(rules[0], CaRule::Rotate { pivot: 0, from, .. } if from == 0.0), "{rules:?}");
+        assert!(
+            matches!(rules[0], CaRule::Rotate { pivot: 0, from, .. } if from == 0.0),
+            "{rules:?}"
+        );
         assert!(matches!(rules.last(), Some(CaRule::LocalMinimum { .. })));
         // Pocket at x = 0 (across the seam, i.e. 32) or x = 1.
         let side = if (p.x - 1.0).abs() < 1e-12 { 1 } else { -1 };
-        assert!(side == 1 || p.x.abs() < 1e-12 || (p.x - 32.0).abs() < 1e-12, "{p:?}");
+        assert!(
+            side == 1 || p.x.abs() < 1e-12 || (p.x - 32.0).abs() < 1e-12,
+            "{p:?}"
+        );
         assert!((p.y - (0.5 + H)).abs() < 1e-12);
         sides.insert(side);
         let mut bed2 = Bed::new(&s);
-        assert_eq!(drop(&mut bed2, &s, 0.5, seed).0, p, "the same seed must take the same side");
+        assert_eq!(
+            drop(&mut bed2, &s, 0.5, seed).0,
+            p,
+            "the same seed must take the same side"
+        );
     }
     assert_eq!(sides.len(), 2);
 }
@@ -79,7 +103,13 @@ fn on_top_with_a_positive_critical_angle_sticks() {
     let s = ca_scene(1.0, 1, 0);
     let mut bed = Bed::new(&s);
     let (p, rules) = drop(&mut bed, &s, 0.5, 1);
-    assert_eq!(rules, vec![CaRule::Stick { on: Other::Body(0), theta: 0.0 }]);
+    assert_eq!(
+        rules,
+        vec![CaRule::Stick {
+            on: Other::Body(0),
+            theta: 0.0
+        }]
+    );
     assert!((p - DVec2::new(0.5, 1.5)).length() < 1e-12);
 }
 
@@ -93,7 +123,10 @@ fn release_exactly_on_the_periodic_seam() {
         let (p, rules) = drop(&mut bed, &s, x, 1);
         assert!(p.x < 1e-9 || p.x > 32.0 - 1e-9, "{p:?}");
         assert!((p.y - (0.5 + H)).abs() < 1e-12, "{p:?}");
-        assert!(matches!(rules[..], [CaRule::LocalMinimum { .. }]), "{rules:?}");
+        assert!(
+            matches!(rules[..], [CaRule::LocalMinimum { .. }]),
+            "{rules:?}"
+        );
         let mut n = 0;
         bed.contacts_of(bed.len() - 1, 1e-9 * s.diameter(), |c| {
             assert!(matches!(c.b, Other::Body(0) | Other::Body(31)));
@@ -119,7 +152,16 @@ fn new_contact_exactly_at_the_horizontal_the_floor() {
     let (p0, _) = drop(&mut bed, &s, 10.0, 1);
     assert_eq!(p0, DVec2::new(10.0, 0.5));
     let (p, rules) = drop(&mut bed, &s, 10.3, 1);
-    assert!(matches!(rules[0], CaRule::Rotate { hit: Some(Other::Floor), .. }), "{rules:?}");
+    assert!(
+        matches!(
+            rules[0],
+            CaRule::Rotate {
+                hit: Some(Other::Floor),
+                ..
+            }
+        ),
+        "{rules:?}"
+    );
     assert_eq!(rules[1], CaRule::Floor);
     assert!((p - DVec2::new(11.0, 0.5)).length() < 1e-12, "{p:?}");
 }
@@ -137,7 +179,9 @@ fn reaching_the_horizontal_with_nothing_there_falls_again() {
     let (p, rules) = drop(&mut bed, &s, 5.3, 1);
     let labels: Vec<&str> = rules.iter().map(|r| r.label()).collect();
     assert_eq!(labels, ["rotate", "falls-again", "floor"]);
-    assert!(matches!(rules[0], CaRule::Rotate { hit: None, to, .. } if to == std::f64::consts::FRAC_PI_2));
+    assert!(
+        matches!(rules[0], CaRule::Rotate { hit: None, to, .. } if to == std::f64::consts::FRAC_PI_2)
+    );
     assert!((p - DVec2::new(6.0, 0.5)).length() < 1e-12, "{p:?}");
 }
 

@@ -21,23 +21,36 @@ fn check_bed(theta_c_deg: f64, seed: i64, substrate: SubstrateKind, width_d: f64
     assert_eq!(bed.n_deposited(), 400);
     for i in bed.n_fixed..bed.len() {
         assert!(bed.pos[i].is_finite());
-        assert!((0.0..bed.width).contains(&bed.pos[i].x), "x outside the box");
+        assert!(
+            (0.0..bed.width).contains(&bed.pos[i].x),
+            "x outside the box"
+        );
         // Contacts of i with bodies that were there when it froze: the
         // substrate and disks deposited before it.
         let mut thetas = Vec::new();
         let mut floor = false;
         bed.contacts_of(i, tol, |c| {
             // No overlap beyond 1e-9 d with anything.
-            assert!(c.gap > -1e-9 * d, "overlap {} d between {i} and {:?}", -c.gap / d, c.b);
+            assert!(
+                c.gap > -1e-9 * d,
+                "overlap {} d between {i} and {:?}",
+                -c.gap / d,
+                c.b
+            );
             match c.b {
                 Other::Floor => floor = true,
                 Other::Body(b) if b < i => thetas.push(angle_on(&bed, i, c.b, c.shift)),
                 Other::Body(_) => {}
             }
         });
-        assert!(floor || !thetas.is_empty(), "disk {i} rests on nothing (θc={theta_c_deg}, seed {seed})");
+        assert!(
+            floor || !thetas.is_empty(),
+            "disk {i} rests on nothing (θc={theta_c_deg}, seed {seed})"
+        );
         let stick = thetas.iter().any(|t| t.abs() < tc);
-        let both = thetas.iter().any(|&a| a > 0.0 && thetas.iter().any(|&b| b < 0.0 && a - b < PI));
+        let both = thetas
+            .iter()
+            .any(|&a| a > 0.0 && thetas.iter().any(|&b| b < 0.0 && a - b < PI));
         assert!(
             floor || stick || both,
             "disk {i} frozen by no rule: contact angles {:?}° (θc={theta_c_deg}, seed {seed})",
@@ -57,7 +70,14 @@ fn every_disk_frozen_by_a_rule_without_overlap_row_substrate() {
 
 #[test]
 fn every_disk_frozen_by_a_rule_without_overlap_floor_and_odd_widths() {
-    for &(tc, w) in &[(0.0, 7.3), (25.0, 2.0), (45.0, 13.5), (70.0, 3.0), (90.0, 32.0), (0.0, 32.0)] {
+    for &(tc, w) in &[
+        (0.0, 7.3),
+        (25.0, 2.0),
+        (45.0, 13.5),
+        (70.0, 3.0),
+        (90.0, 32.0),
+        (0.0, 32.0),
+    ] {
         for seed in 0..4 {
             check_bed(tc, seed, SubstrateKind::Floor, w);
             check_bed(tc, seed, SubstrateKind::Row, w);
@@ -71,9 +91,17 @@ fn same_seed_gives_bit_identical_packing() {
         let s = ca_scene(tc, 500, 11);
         let (a, _) = deposit_ca(&s, &mut ()).unwrap();
         let (b, _) = deposit_ca(&s, &mut ()).unwrap();
-        assert!(a.pos.iter().zip(&b.pos).all(|(p, q)| p.x.to_bits() == q.x.to_bits() && p.y.to_bits() == q.y.to_bits()));
+        assert!(
+            a.pos
+                .iter()
+                .zip(&b.pos)
+                .all(|(p, q)| p.x.to_bits() == q.x.to_bits() && p.y.to_bits() == q.y.to_bits())
+        );
         let s2 = ca_scene(tc, 500, 12);
         let (c, _) = deposit_ca(&s2, &mut ()).unwrap();
-        assert_ne!(a.pos, c.pos, "a different seed must give a different packing");
+        assert_ne!(
+            a.pos, c.pos,
+            "a different seed must give a different packing"
+        );
     }
 }

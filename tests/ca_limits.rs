@@ -31,7 +31,10 @@ fn steepest_descent_on_the_contiguous_row_builds_the_triangular_lattice() {
         let (x, y) = (p.x / d, p.y / d);
         let layer = ((y - 0.5) / h).round();
         let fx = x - 0.5 - 0.5 * layer;
-        assert!((y - 0.5 - layer * h).abs() < 1e-9 && (fx - fx.round()).abs() < 1e-9, "off-lattice disk at ({x}, {y})");
+        assert!(
+            (y - 0.5 - layer * h).abs() < 1e-9 && (fx - fx.round()).abs() < 1e-9,
+            "off-lattice disk at ({x}, {y})"
+        );
     }
 }
 
@@ -109,7 +112,11 @@ fn sticking_on_isolated_disks_gives_the_exact_cosine_law() {
             n += 1;
         }
     }
-    assert!((full.anisotropy() - 2.0 / 3.0).abs() < 0.015, "a = {}", full.anisotropy());
+    assert!(
+        (full.anisotropy() - 2.0 / 3.0).abs() < 0.015,
+        "a = {}",
+        full.anisotropy()
+    );
     let t1 = half.major_angle().to_degrees();
     assert!((t1 - 31.72).abs() < 0.8, "θ1 = {t1}");
 }
@@ -124,10 +131,22 @@ fn solid_fraction_decreases_monotonically_with_the_critical_angle() {
     let mut curve = Vec::new();
     for k in 0..=9 {
         let tc = 10.0 * k as f64;
-        let rhos: Vec<f64> = (0..seeds).map(|seed| run(&ca_scene(tc, 1000, seed), &mut ()).unwrap().metrics.rho.unwrap()).collect();
+        let rhos: Vec<f64> = (0..seeds)
+            .map(|seed| {
+                run(&ca_scene(tc, 1000, seed), &mut ())
+                    .unwrap()
+                    .metrics
+                    .rho
+                    .unwrap()
+            })
+            .collect();
         let m = mean(&rhos);
         curve.push((tc, m));
-        assert!(m < prev, "ρ({tc}°) = {m} not below ρ({}°) = {prev}; curve {curve:?}", tc - 10.0);
+        assert!(
+            m < prev,
+            "ρ({tc}°) = {m} not below ρ({}°) = {prev}; curve {curve:?}",
+            tc - 10.0
+        );
         prev = m;
     }
     // Paper §III A: ρ(50°) = 0.45 for CA.

@@ -38,7 +38,7 @@ fn run_for(s: &Scene, bed: &mut Bed, seconds: f64) -> (Solver, CdStats) {
     let mut solver = Solver::new(s, bed);
     let mut stats = CdStats::default();
     // A cap of `seconds` with an unreachable rest speed runs the full time.
-    settle(&mut solver, bed, &mut stats, -1.0, seconds, &mut ());
+    settle(&mut solver, bed, &mut stats, -1.0, seconds, &mut ()).unwrap();
     (solver, stats)
 }
 
@@ -53,15 +53,24 @@ fn a_disk_sticks_one_degree_below_the_critical_angle_and_rolls_one_above() {
         let p0 = bed.pos[1];
         let (solver, _) = run_for(&s, &mut bed, 1.0);
         let moved = (bed.pos[1] - p0).length() / d;
-        assert!(moved < 1e-6, "θc = {tc}: the disk at θc − 1° moved {moved} d");
+        assert!(
+            moved < 1e-6,
+            "θc = {tc}: the disk at θc − 1° moved {moved} d"
+        );
         let (f, t) = solver.imbalance(&bed);
-        assert!(f < 1e-6 && t < 1e-6, "static balance: force {f}, torque {t}");
+        assert!(
+            f < 1e-6 && t < 1e-6,
+            "static balance: force {f}, torque {t}"
+        );
         // Above: rolls off its support within the second.
         let mut bed = bed_with(&s, &[(8.0, 3.0)], &[on_slope(tc + 1.0)]);
         let p0 = bed.pos[1];
         run_for(&s, &mut bed, 1.0);
         let moved = (bed.pos[1] - p0).length() / d;
-        assert!(moved > 0.5, "θc = {tc}: the disk at θc + 1° moved only {moved} d");
+        assert!(
+            moved > 0.5,
+            "θc = {tc}: the disk at θc + 1° moved only {moved} d"
+        );
     }
 }
 
@@ -96,11 +105,18 @@ fn a_disk_in_a_pocket_carries_the_statics_solution() {
             let t = DVec2::new(c.normal.y, -c.normal.x);
             net += c.normal * c.rn + t * c.rt;
             if frictionless {
-                assert!((c.rn - want).abs() < 1e-4 * mg_dt, "Rn = {} want {want}", c.rn);
+                assert!(
+                    (c.rn - want).abs() < 1e-4 * mg_dt,
+                    "Rn = {} want {want}",
+                    c.rn
+                );
                 assert!(c.rt.abs() < 1e-12 * mg_dt && c.m == 0.0);
             }
         }
-        assert!((net - DVec2::new(0.0, mg_dt)).length() < 1e-4 * mg_dt, "resultant {net:?} vs weight {mg_dt}");
+        assert!(
+            (net - DVec2::new(0.0, mg_dt)).length() < 1e-4 * mg_dt,
+            "resultant {net:?} vs weight {mg_dt}"
+        );
     }
 }
 
@@ -121,30 +137,51 @@ fn a_twenty_disk_column_stands_when_rolling_is_rigid() {
         let mut bed = bed_with(&s, &[(8.0, 3.0)], &col);
         let before = bed.pos.clone();
         let (solver, _) = run_for(&s, &mut bed, 1.0);
-        let sideways = (1..bed.len()).map(|i| (bed.pos[i].x - before[i].x).abs()).fold(0.0, f64::max);
-        assert!(sideways < 1e-12 * s.diameter(), "column tilted by {} d", sideways / s.diameter());
+        let sideways = (1..bed.len())
+            .map(|i| (bed.pos[i].x - before[i].x).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            sideways < 1e-12 * s.diameter(),
+            "column tilted by {} d",
+            sideways / s.diameter()
+        );
         let drop = (before[20].y - bed.pos[20].y) / s.diameter();
         assert!(drop.abs() < 2e-3, "tol {tol}: the top sank {drop} d");
         let (f, t) = solver.imbalance(&bed);
         assert!(f < 1e-3 && t < 1e-9, "imbalance force {f}, torque {t}");
         shortening.push(drop);
     }
-    assert!(shortening[1] < 0.1 * shortening[0].abs().max(1e-9), "shortening {shortening:?} must follow the tolerance");
+    assert!(
+        shortening[1] < 0.1 * shortening[0].abs().max(1e-9),
+        "shortening {shortening:?} must follow the tolerance"
+    );
     // At a finite θc the same column, tilted slightly, buckles and falls.
     let s60 = scene(60.0);
-    let tilted: Vec<(f64, f64)> = (1..=20).map(|k| (8.0 + 0.02 * k as f64 / 20f64.sqrt(), 3.0 + k as f64)).collect();
+    let tilted: Vec<(f64, f64)> = (1..=20)
+        .map(|k| (8.0 + 0.02 * k as f64 / 20f64.sqrt(), 3.0 + k as f64))
+        .collect();
     let mut bed = bed_with(&s60, &[(8.0, 3.0)], &tilted);
     let top0 = bed.pos[20];
     run_for(&s60, &mut bed, 2.0);
-    assert!((bed.pos[20] - top0).length() > 1.0 * s60.diameter(), "a rolling column must buckle");
+    assert!(
+        (bed.pos[20] - top0).length() > 1.0 * s60.diameter(),
+        "a rolling column must buckle"
+    );
 }
 
 #[test]
 fn steepest_descent_rolls_off_a_disk_placed_slightly_off_centre() {
     let s = scene(0.0);
-    let mut bed = bed_with(&s, &[(8.0, 3.0)], &[(8.0 + 0.01, 3.0 + (1.0f64 - 0.0001).sqrt())]);
+    let mut bed = bed_with(
+        &s,
+        &[(8.0, 3.0)],
+        &[(8.0 + 0.01, 3.0 + (1.0f64 - 0.0001).sqrt())],
+    );
     let p0 = bed.pos[1];
     run_for(&s, &mut bed, 1.5);
-    assert!(bed.pos[1].x > p0.x + 0.9 * s.diameter(), "rolled to the right and off");
+    assert!(
+        bed.pos[1].x > p0.x + 0.9 * s.diameter(),
+        "rolled to the right and off"
+    );
     assert!(bed.pos[1].y < p0.y - 0.5 * s.diameter());
 }

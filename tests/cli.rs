@@ -6,7 +6,10 @@ use std::path::PathBuf;
 use std::process::{Command, Output};
 
 fn granrec(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_granrec")).args(args).output().expect("binary runs")
+    Command::new(env!("CARGO_BIN_EXE_granrec"))
+        .args(args)
+        .output()
+        .expect("binary runs")
 }
 
 fn tmpdir(name: &str) -> PathBuf {
@@ -22,8 +25,15 @@ fn fails_with(args: &[&str], needle: &str) {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success(), "{args:?} succeeded");
     assert_ne!(out.status.code(), Some(101), "{args:?} panicked: {err}");
-    assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: not one line: {err}");
-    assert!(err.contains(needle), "{args:?}: {err:?} does not mention {needle:?}");
+    assert_eq!(
+        err.trim_end().lines().count(),
+        1,
+        "{args:?}: not one line: {err}"
+    );
+    assert!(
+        err.contains(needle),
+        "{args:?}: {err:?} does not mention {needle:?}"
+    );
     assert!(err.starts_with("granrec: error: "), "{err}");
 }
 
@@ -43,10 +53,16 @@ fn out_of_range_flags_name_their_field() {
 #[test]
 fn bad_scene_files() {
     let d = tmpdir("scenes");
-    fails_with(&["--scene", d.join("missing.toml").to_str().unwrap()], "cannot read scene file");
+    fails_with(
+        &["--scene", d.join("missing.toml").to_str().unwrap()],
+        "cannot read scene file",
+    );
     let unknown = d.join("unknown.toml");
     std::fs::write(&unknown, "theta_c_deg = 30\n[disks]\ncuont = 10\n").unwrap();
-    fails_with(&["--scene", unknown.to_str().unwrap()], "unknown field `cuont`");
+    fails_with(
+        &["--scene", unknown.to_str().unwrap()],
+        "unknown field `cuont`",
+    );
     let range = d.join("range.toml");
     std::fs::write(&range, "[box]\nwidth_d = 0.5\n").unwrap();
     fails_with(&["--scene", range.to_str().unwrap()], "box.width_d");
@@ -57,21 +73,56 @@ fn bad_scene_files() {
     std::fs::write(&neg, "[cd]\ndt = -0.1\n").unwrap();
     fails_with(&["--scene", neg.to_str().unwrap()], "cd.dt");
     // Flags override the file: the same bad file is fixed by a flag.
-    let out = granrec(&["--scene", range.to_str().unwrap(), "--width", "8", "--particles", "20", "-q"]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = granrec(&[
+        "--scene",
+        range.to_str().unwrap(),
+        "--width",
+        "8",
+        "--particles",
+        "20",
+        "-q",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 }
 
 #[test]
 fn unwritable_output_fails_before_work_and_leaves_nothing() {
-    fails_with(&["--particles", "10", "--metrics-json", "/nonexistent-dir/m.json"], "cannot write output file");
+    fails_with(
+        &[
+            "--particles",
+            "10",
+            "--metrics-json",
+            "/nonexistent-dir/m.json",
+        ],
+        "cannot write output file",
+    );
     let d = tmpdir("unwritable");
     // A directory is not a file.
-    fails_with(&["--particles", "10", "--metrics-json", d.to_str().unwrap()], "is a directory");
+    fails_with(
+        &["--particles", "10", "--metrics-json", d.to_str().unwrap()],
+        "is a directory",
+    );
     // A bad value after a good path: no file appears.
     let target = d.join("m.json");
-    fails_with(&["--theta-c", "100", "--metrics-json", target.to_str().unwrap()], "theta_c_deg");
+    fails_with(
+        &[
+            "--theta-c",
+            "100",
+            "--metrics-json",
+            target.to_str().unwrap(),
+        ],
+        "theta_c_deg",
+    );
     assert!(!target.exists());
-    assert_eq!(std::fs::read_dir(&d).unwrap().count(), 0, "no temporary left behind");
+    assert_eq!(
+        std::fs::read_dir(&d).unwrap().count(),
+        0,
+        "no temporary left behind"
+    );
 }
 
 #[test]
@@ -80,19 +131,50 @@ fn metrics_json_has_the_documented_fields_and_is_deterministic() {
     let a = d.join("a.json");
     let b = d.join("b.json");
     for p in [&a, &b] {
-        let out = granrec(&["--theta-c", "40", "--particles", "300", "--seed", "4", "--metrics-json", p.to_str().unwrap()]);
+        let out = granrec(&[
+            "--theta-c",
+            "40",
+            "--particles",
+            "300",
+            "--seed",
+            "4",
+            "--metrics-json",
+            p.to_str().unwrap(),
+        ]);
         assert!(out.status.success());
-        assert!(String::from_utf8_lossy(&out.stdout).contains("solid fraction"), "table on stdout");
+        assert!(
+            String::from_utf8_lossy(&out.stdout).contains("solid fraction"),
+            "table on stdout"
+        );
     }
-    let parse = |p: &PathBuf| -> serde_json::Value { serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap() };
+    let parse = |p: &PathBuf| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+    };
     let (mut ja, mut jb) = (parse(&a), parse(&b));
-    for key in ["method", "theta_c_deg", "seed", "particles", "rho", "z", "anisotropy", "theta1_deg", "p_q", "contacts", "wall_s"] {
+    for key in [
+        "method",
+        "theta_c_deg",
+        "seed",
+        "particles",
+        "rho",
+        "z",
+        "anisotropy",
+        "theta1_deg",
+        "p_q",
+        "contacts",
+        "wall_s",
+    ] {
         assert!(ja.get(key).is_some(), "missing {key}");
     }
     assert_eq!(ja["method"], "ca");
     assert_eq!(ja["particles"], 300);
     assert_eq!(ja["p_q"].as_array().unwrap().len(), 7);
-    let sum: f64 = ja["p_q"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).sum();
+    let sum: f64 = ja["p_q"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .sum();
     assert!((sum - 1.0).abs() < 1e-12);
     // Bit-identical except the wall time.
     ja.as_object_mut().unwrap().remove("wall_s");

@@ -10,7 +10,8 @@ fn shipped_scenes_are_valid() {
         let p = e.unwrap().path();
         if p.extension().is_some_and(|x| x == "toml") {
             let s = Scene::from_file(&p).unwrap_or_else(|e| panic!("{}: {e:#}", p.display()));
-            s.validate().unwrap_or_else(|e| panic!("{}: {e:#}", p.display()));
+            s.validate()
+                .unwrap_or_else(|e| panic!("{}: {e:#}", p.display()));
             n += 1;
         }
     }

@@ -78,17 +78,39 @@ const KKT_TOL: f64 = 1e-12;
 pub fn solve(law: &Law, w: &Delassus, uf: [f64; 3], un_min: f64, r_roll: f64) -> Local {
     let rn = ((un_min - uf[0]) / w.nn).max(0.0);
     if rn <= 0.0 {
-        return Local { rn: 0.0, rt: 0.0, m: 0.0, status: ContactStatus::Open };
+        return Local {
+            rn: 0.0,
+            rt: 0.0,
+            m: 0.0,
+            status: ContactStatus::Open,
+        };
     }
-    let bt = if law.mu_s.is_finite() { law.mu_s * rn } else { f64::INFINITY };
+    let bt = if law.mu_s.is_finite() {
+        law.mu_s * rn
+    } else {
+        f64::INFINITY
+    };
     if !law.has_rolling_row() {
         // One row: Rt alone, clamped (exact in 1D).
         let rt0 = -uf[1] / w.tt;
         let rt = rt0.clamp(-bt, bt);
-        let status = if rt == rt0 { ContactStatus::Rolling } else { ContactStatus::Sliding };
-        return Local { rn, rt, m: 0.0, status };
+        let status = if rt == rt0 {
+            ContactStatus::Rolling
+        } else {
+            ContactStatus::Sliding
+        };
+        return Local {
+            rn,
+            rt,
+            m: 0.0,
+            status,
+        };
     }
-    let bm = if law.mu_r.is_finite() { law.mu_r * r_roll * rn } else { f64::INFINITY };
+    let bm = if law.mu_r.is_finite() {
+        law.mu_r * r_roll * rn
+    } else {
+        f64::INFINITY
+    };
     let (rt, m, status) = box_qp(w, uf[1], uf[2], bt, bm);
     Local { rn, rt, m, status }
 }
@@ -107,7 +129,13 @@ fn box_qp(w: &Delassus, ut: f64, wr: f64, bt: f64, bm: f64) -> (f64, f64, Contac
     // A clamped variable at +bound needs its velocity ≤ 0, at −bound ≥ 0.
     let kkt = |x: f64, bound: f64, g: f64| {
         let s = bound.max(1.0) * KKT_TOL;
-        if x >= bound - s { g <= s } else if x <= -bound + s { g >= -s } else { false }
+        if x >= bound - s {
+            g <= s
+        } else if x <= -bound + s {
+            g >= -s
+        } else {
+            false
+        }
     };
     // Rolling: M at its bound, Rt free with ut = 0.
     if bm.is_finite() {
@@ -121,7 +149,11 @@ fn box_qp(w: &Delassus, ut: f64, wr: f64, bt: f64, bm: f64) -> (f64, f64, Contac
     // Sliding: Rt at its bound, M free with ωr = 0.
     if bt.is_finite() {
         for rt in [bt, -bt] {
-            let m = if bm > 0.0 { -(wr + w.tr * rt) / w.rr } else { 0.0 };
+            let m = if bm > 0.0 {
+                -(wr + w.tr * rt) / w.rr
+            } else {
+                0.0
+            };
             if m.abs() <= bm && kkt(rt, bt, grad(rt, m).0) {
                 return (rt, m, ContactStatus::Sliding);
             }
@@ -152,15 +184,35 @@ mod tests {
     }
 
     fn law(mu_r: f64) -> Law {
-        Law { mu_s: f64::INFINITY, mu_r, restitution: 0.0 }
+        Law {
+            mu_s: f64::INFINITY,
+            mu_r,
+            restitution: 0.0,
+        }
     }
 
     #[test]
     fn delassus_of_two_equal_disks_decouples_rolling() {
         let w = Delassus::new(1.0, 2.0, 1.0, 1.0, 2.0, 1.0);
-        assert_eq!(w, Delassus { nn: 2.0, tt: 6.0, tr: 0.0, rr: 4.0 });
+        assert_eq!(
+            w,
+            Delassus {
+                nn: 2.0,
+                tt: 6.0,
+                tr: 0.0,
+                rr: 4.0
+            }
+        );
         let f = on_fixed();
-        assert_eq!(f, Delassus { nn: 1.0, tt: 3.0, tr: 2.0, rr: 2.0 });
+        assert_eq!(
+            f,
+            Delassus {
+                nn: 1.0,
+                tt: 3.0,
+                tr: 2.0,
+                rr: 2.0
+            }
+        );
     }
 
     #[test]
@@ -171,7 +223,13 @@ mod tests {
         for (theta_deg, tc_deg) in [(29.0, 30.0), (31.0, 30.0), (10.0, 45.0), (60.0, 45.0)] {
             let th = f64::to_radians(theta_deg);
             let uf = [-th.cos(), th.sin(), 0.0];
-            let sol = solve(&law(f64::to_radians(tc_deg).tan()), &on_fixed(), uf, 0.0, 1.0);
+            let sol = solve(
+                &law(f64::to_radians(tc_deg).tan()),
+                &on_fixed(),
+                uf,
+                0.0,
+                1.0,
+            );
             // Normal: Rn = m g dt cos θ exactly.
             assert!((sol.rn - th.cos()).abs() < 1e-14);
             if theta_deg < tc_deg {
@@ -182,7 +240,10 @@ mod tests {
             } else {
                 assert_eq!(sol.status, ContactStatus::Rolling);
                 let mr = f64::to_radians(tc_deg).tan() * sol.rn;
-                assert!((sol.m.abs() - mr).abs() < 1e-14, "M at the rolling bound: {sol:?}");
+                assert!(
+                    (sol.m.abs() - mr).abs() < 1e-14,
+                    "M at the rolling bound: {sol:?}"
+                );
                 // No slip after the impulse, and rolling against the torque.
                 let w = on_fixed();
                 let ut = uf[1] + w.tt * sol.rt + w.tr * sol.m;
@@ -206,11 +267,19 @@ mod tests {
 
     #[test]
     fn coulomb_sliding_caps_the_tangential_impulse() {
-        let l = Law { mu_s: 0.2, mu_r: 0.0, restitution: 0.0 };
+        let l = Law {
+            mu_s: 0.2,
+            mu_r: 0.0,
+            restitution: 0.0,
+        };
         let s = solve(&l, &on_fixed(), [-1.0, 2.0, 0.0], 0.0, 1.0);
         assert_eq!(s.status, ContactStatus::Sliding);
         assert!((s.rt + 0.2).abs() < 1e-15);
-        let both = Law { mu_s: 0.2, mu_r: 0.1, restitution: 0.0 };
+        let both = Law {
+            mu_s: 0.2,
+            mu_r: 0.1,
+            restitution: 0.0,
+        };
         let s = solve(&both, &on_fixed(), [-1.0, 2.0, 1.0], 0.0, 1.0);
         assert!(s.rt.abs() <= 0.2 + 1e-15 && s.m.abs() <= 0.1 + 1e-15);
         let w = on_fixed();
@@ -220,7 +289,13 @@ mod tests {
 
     #[test]
     fn rigid_rolling_never_rolls() {
-        let s = solve(&law(f64::INFINITY), &on_fixed(), [-0.1, 0.99, 0.0], 0.0, 1.0);
+        let s = solve(
+            &law(f64::INFINITY),
+            &on_fixed(),
+            [-0.1, 0.99, 0.0],
+            0.0,
+            1.0,
+        );
         assert_eq!(s.status, ContactStatus::Stick);
     }
 }

@@ -22,7 +22,9 @@
 pub mod law;
 
 use crate::bed::{Bed, Other};
-use crate::observer::{CdContactView, CdStepView, CdSweepView, ContactStatus, Observer};
+use crate::observer::{
+    CdContactView, CdStepView, CdSweepView, ContactStatus, Interrupted, Observer,
+};
 use crate::release::TieBreak;
 use crate::scene::{NextRelease, Scene};
 use glam::DVec2;
@@ -88,7 +90,11 @@ impl CdParams {
             max_sweeps: c.max_sweeps as u32,
             shuffle: c.shuffle,
             alert: (c.alert_d * scene.diameter()).max(2.2 * c.vmax * c.dt),
-            law: Law { mu_s: e.sliding_friction.unwrap_or(f64::INFINITY), mu_r, restitution: e.restitution },
+            law: Law {
+                mu_s: e.sliding_friction.unwrap_or(f64::INFINITY),
+                mu_r,
+                restitution: e.restitution,
+            },
             impulse_scale: mass * c.gravity * c.dt,
         }
     }
@@ -136,6 +142,12 @@ pub struct CdStats {
     pub mean_contacts: f64,
     /// Whether the final settle reached rest before its time cap.
     pub settled: bool,
+    /// End state: largest net force on a disk (last step's impulses plus
+    /// gravity) in units of m g, largest net torque in m g r, largest
+    /// overlap in diameters.
+    pub final_force_imbalance: f64,
+    pub final_torque_imbalance: f64,
+    pub final_max_overlap_d: f64,
 }
 
 impl CdStats {
@@ -150,6 +162,19 @@ impl CdStats {
         self.final_kinetic_energy = s.kinetic_energy;
         self.final_max_speed = s.max_speed;
         self.mean_contacts += s.contacts as f64;
+    }
+
+    /// Records the end state of `bed` as left by `solver`.
+    pub fn end_state(&mut self, solver: &Solver, bed: &Bed) {
+        let (f, t) = solver.imbalance(bed);
+        self.final_force_imbalance = f;
+        self.final_torque_imbalance = t;
+        let d = 2.0 * bed.max_radius;
+        self.final_max_overlap_d = bed
+            .contacts(0.0)
+            .iter()
+            .map(|c| -c.gap / d)
+            .fold(0.0, f64::max);
     }
 
     pub fn finish(&mut self) {
@@ -228,7 +253,11 @@ impl Solver {
     }
 
     pub fn mass(&self, i: usize) -> f64 {
-        if self.inv_m[i] > 0.0 { 1.0 / self.inv_m[i] } else { f64::INFINITY }
+        if self.inv_m[i] > 0.0 {
+            1.0 / self.inv_m[i]
+        } else {
+            f64::INFINITY
+        }
     }
 
     /// Kinetic energy and largest speed (|v| + r|ω|, the fastest material point).
@@ -238,7 +267,8 @@ impl Solver {
         for i in bed.n_fixed..bed.len() {
             let m = 1.0 / self.inv_m[i];
             let inertia = 1.0 / self.inv_i[i];
-            ke += 0.5 * m * self.v[i].length_squared() + 0.5 * inertia * self.omega[i] * self.omega[i];
+            ke += 0.5 * m * self.v[i].length_squared()
+                + 0.5 * inertia * self.omega[i] * self.omega[i];
             vmax = vmax.max(self.v[i].length() + bed.radius[i] * self.omega[i].abs());
         }
         (ke, vmax)
@@ -257,7 +287,14 @@ impl Solver {
         self.step_index += 1;
         self.time += self.params.dt;
         let (ke, vmax) = self.kinetic(bed);
-        let stats = StepStats { sweeps, residual, converged, contacts: self.contacts.len(), kinetic_energy: ke, max_speed: vmax };
+        let stats = StepStats {
+            sweeps,
+            residual,
+            converged,
+            contacts: self.contacts.len(),
+            kinetic_energy: ke,
+            max_speed: vmax,
+        };
         self.build_views(bed, obs.wants_cd_contacts());
         obs.cd_step(&CdStepView {
             step: self.step_index,
@@ -288,7 +325,11 @@ impl Solver {
                     Other::Floor => (0x3FFF_FFFF, 0.0, 0.0, 0.0),
                 };
                 let image = ((shift / width).round() as i64 + 1) as u64;
-                let r_roll = if rb > 0.0 { 2.0 * ra * rb / (ra + rb) } else { ra };
+                let r_roll = if rb > 0.0 {
+                    2.0 * ra * rb / (ra + rb)
+                } else {
+                    ra
+                };
                 self.contacts.push(Contact {
                     key: (a as u64) << 34 | bcode << 2 | image,
                     a: a as u32,
@@ -369,7 +410,11 @@ impl Solver {
             Other::Floor => (DVec2::ZERO, 0.0),
         };
         let dv = self.v[a] - vb;
-        [dv.dot(c.n), dv.dot(c.t) + c.ra * self.omega[a] + c.rb * wb, self.omega[a] - wb]
+        [
+            dv.dot(c.n),
+            dv.dot(c.t) + c.ra * self.omega[a] + c.rb * wb,
+            self.omega[a] - wb,
+        ]
     }
 
     #[inline]
@@ -508,11 +553,20 @@ impl Solver {
             // A forward–backward pair is the unit of convergence.
             let pair_done = sweeps % 2 == 0 || !any;
             if pair_done {
-                residual = if any { self.velocity_change(bed_radius) / vscale } else { 0.0 };
+                residual = if any {
+                    self.velocity_change(bed_radius) / vscale
+                } else {
+                    0.0
+                };
             }
             if want_sweeps {
                 self.build_views_from_contacts();
-                obs.cd_sweep(&CdSweepView { step: self.step_index + 1, sweep: sweeps, residual, contacts: &self.views });
+                obs.cd_sweep(&CdSweepView {
+                    step: self.step_index + 1,
+                    sweep: sweeps,
+                    residual,
+                    contacts: &self.views,
+                });
             }
             if pair_done && residual <= self.params.tolerance {
                 return (sweeps, residual, true);
@@ -528,7 +582,8 @@ impl Solver {
             if self.inv_m[i] == 0.0 {
                 continue;
             }
-            let dv = (self.v[i] - self.v_prev[i]).length() + radius[i] * (self.omega[i] - self.omega_prev[i]).abs();
+            let dv = (self.v[i] - self.v_prev[i]).length()
+                + radius[i] * (self.omega[i] - self.omega_prev[i]).abs();
             if dv > 0.0 {
                 max = max.max(dv);
                 sum2 += dv * dv;
@@ -552,7 +607,12 @@ impl Solver {
 
     fn store_impulses(&mut self) {
         self.warm.clear();
-        self.warm.extend(self.contacts.iter().filter(|c| c.r[0] > 0.0).map(|c| (c.key, c.r)));
+        self.warm.extend(
+            self.contacts
+                .iter()
+                .filter(|c| c.r[0] > 0.0)
+                .map(|c| (c.key, c.r)),
+        );
     }
 
     /// Sweep views carry impulses and statuses only (positions are those of
@@ -640,7 +700,14 @@ pub const REST_STEPS: u32 = 10;
 /// Steps until the bed is at rest (every disk slower than `rest_speed` for
 /// [`REST_STEPS`] steps) or `cap_s` of simulated time has passed. Returns
 /// whether it came to rest.
-pub fn settle<O: Observer>(solver: &mut Solver, bed: &mut Bed, stats: &mut CdStats, rest_speed: f64, cap_s: f64, obs: &mut O) -> bool {
+pub fn settle<O: Observer>(
+    solver: &mut Solver,
+    bed: &mut Bed,
+    stats: &mut CdStats,
+    rest_speed: f64,
+    cap_s: f64,
+    obs: &mut O,
+) -> Result<bool, Interrupted> {
     settle_until(solver, bed, stats, None, rest_speed, cap_s, obs)
 }
 
@@ -653,7 +720,7 @@ pub fn settle_until<O: Observer>(
     rest_speed: f64,
     cap_s: f64,
     obs: &mut O,
-) -> bool {
+) -> Result<bool, Interrupted> {
     let t0 = solver.time;
     let mut quiet = 0;
     loop {
@@ -663,12 +730,19 @@ pub fn settle_until<O: Observer>(
             None => s.max_speed,
             Some(i) => solver.v[i].length() + bed.radius[i] * solver.omega[i].abs(),
         };
-        quiet = if at_rest(speed, rest_speed) { quiet + 1 } else { 0 };
+        quiet = if at_rest(speed, rest_speed) {
+            quiet + 1
+        } else {
+            0
+        };
+        if obs.should_stop() {
+            return Err(Interrupted);
+        }
         if quiet >= REST_STEPS {
-            return true;
+            return Ok(true);
         }
         if solver.time - t0 >= cap_s {
-            return false;
+            return Ok(false);
         }
     }
 }
@@ -693,20 +767,48 @@ pub fn deposit<O: Observer>(scene: &Scene, obs: &mut O) -> anyhow::Result<(Bed, 
             NextRelease::BedAtRest => None,
             NextRelease::DiskAtRest => Some(bed.len() - 1),
         };
-        settle_until(&mut solver, &mut bed, &mut stats, watch, scene.release.rest_speed, scene.release.max_wait_s, obs);
+        settle_until(
+            &mut solver,
+            &mut bed,
+            &mut stats,
+            watch,
+            scene.release.rest_speed,
+            scene.release.max_wait_s,
+            obs,
+        )?;
         obs.disk_deposited(k, &bed);
     }
-    stats.settled = settle(&mut solver, &mut bed, &mut stats, scene.release.rest_speed, scene.release.settle_cap_s, obs);
+    stats.settled = settle(
+        &mut solver,
+        &mut bed,
+        &mut stats,
+        scene.release.rest_speed,
+        scene.release.settle_cap_s,
+        obs,
+    )?;
+    stats.end_state(&solver, &bed);
     stats.finish();
     Ok((bed, stats))
 }
 
 /// Relaxes a finished bed by CD until static (paper Fig. 5b).
-pub fn relax<O: Observer>(scene: &Scene, bed: &mut Bed, obs: &mut O) -> CdStats {
+pub fn relax<O: Observer>(
+    scene: &Scene,
+    bed: &mut Bed,
+    obs: &mut O,
+) -> Result<CdStats, Interrupted> {
     let mut solver = Solver::new(scene, bed);
     let mut stats = CdStats::default();
     obs.phase("cd relaxation", bed);
-    stats.settled = settle(&mut solver, bed, &mut stats, scene.release.rest_speed, scene.release.settle_cap_s, obs);
+    stats.settled = settle(
+        &mut solver,
+        bed,
+        &mut stats,
+        scene.release.rest_speed,
+        scene.release.settle_cap_s,
+        obs,
+    )?;
+    stats.end_state(&solver, bed);
     stats.finish();
-    stats
+    Ok(stats)
 }

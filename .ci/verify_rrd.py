@@ -1,0 +1,53 @@
+#!/usr/bin/env python3
+"""Second, independent reader of granrec recordings: the rerun-sdk package.
+
+usage: verify_rrd.py RUN.rrd RUN.json
+
+Checks the file decodes (rerun rrd verify is run separately by .ci/run), then
+counts rows per entity with rerun.experimental.RrdReader and compares them
+with the counts granrec reported in the run's --metrics-json record.
+"""
+import json
+import sys
+from collections import Counter
+
+import rerun.experimental as rrx
+
+
+def main() -> int:
+    rrd, meta = sys.argv[1], sys.argv[2]
+    info = json.load(open(meta))
+    rec = info["recording"]
+    rows: Counter = Counter()
+    timelines = set()
+    for chunk in rrx.RrdReader(rrd).stream():
+        rows[str(chunk.entity_path).lstrip("/")] += chunk.num_rows
+        timelines.update(chunk.timeline_names)
+    failures = []
+
+    def expect(what, got, want):
+        status = "ok" if got == want else "MISMATCH"
+        print(f"  {what}: {got} (expected {want}) {status}")
+        if got != want:
+            failures.append(what)
+
+    print(f"{rrd}: {sum(rows.values())} rows in {len(rows)} entities; timelines {sorted(timelines)}")
+    expect("world/bed rows", rows["world/bed"], rec["bed_frames"])
+    expect("particles released", rows["world/falling"] - (rec["steps"] if info["method"] == "ca" else 0), rec["particles"])
+    if info["method"] == "ca":
+        expect("log/ca rows (CA relaxation steps)", rows["log/ca"], rec["steps"])
+        expect("steps reported by the run", rec["steps"], info["ca_steps"])
+    else:
+        expect("solver/sweeps rows (CD steps)", rows["solver/sweeps"], rec["steps"])
+        expect("steps reported by the run", rec["steps"], info["cd"]["steps"])
+        if rec["level"] == "iterations":
+            expect("solver/gs_residual rows (sweeps)", rows["solver/gs_residual"], info["cd"]["sweeps"])
+    for t in ["particle", "step"]:
+        expect(f"timeline {t} present", t in timelines, True)
+    expect("log_time absent", "log_time" in timelines, False)
+    print("PASS" if not failures else f"FAIL: {failures}")
+    return 1 if failures else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,505 @@
+//! Rerun recording: an [`Observer`] that logs a run as timestamped entities
+//! so it can be replayed in the Rerun viewer.
+//!
+//! Timelines: `particle` (index of the disk being deposited), `step` (every CA
+//! relaxation step and every CD time step, increasing over the whole run),
+//! `sim_time` (simulated seconds, CD) and `sweep` (every Gauss–Seidel sweep,
+//! at the `iterations` level). `log_time` is disabled so files are
+//! deterministic.
+//!
+//! Entities (lengths in diameters, y up — the 2D view draws y downward, so
+//! y is negated when logged):
+//! - `world/box`, `world/substrate`: static;
+//! - `world/bed`: every deposited disk as one `Points2D` batch (radius logged
+//!   once, positions and state colours when they change);
+//! - `world/falling` and `world/falling/path`: the disk being deposited;
+//! - `world/ca/pivot`, `log/ca`: the rule of each CA relaxation step;
+//! - `world/contacts`: CD contact network (width ∝ normal impulse, colour by
+//!   status);
+//! - `solver/*`: sweeps, residual, kinetic energy, largest speed per CD step;
+//!   `solver/gs_residual` per sweep;
+//! - `metrics/*`: ρ, z, a after each deposited disk.
+
+use crate::bed::{Bed, Other};
+use crate::observer::{CaRule, CdStepView, CdSweepView, ContactStatus, Observer};
+use crate::scene::Scene;
+use anyhow::{Context, Result};
+use glam::DVec2;
+use rerun::RecordingStream;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// How much a recording holds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Level {
+    /// One frame per deposited disk: the bed, the running metrics.
+    Particles,
+    /// Also every CA relaxation step and every CD time step (falling disk,
+    /// rules, moving disks, solver scalars, contact network).
+    Steps,
+    /// Also every Gauss–Seidel sweep (residual and impulses).
+    Iterations,
+}
+
+/// The recording flags, matching `rerun::clap::RerunArgs` (`--save`,
+/// `--spawn`, `--connect`, `--stdout`) except that no flag means headless:
+/// no stream is created at all.
+#[derive(clap::Args, Debug, Clone, Default)]
+pub struct RecordArgs {
+    /// Save the recording to an .rrd file.
+    #[arg(long, value_name = "PATH")]
+    pub save: Option<PathBuf>,
+    /// Start a Rerun viewer (`rerun` on PATH) and stream to it.
+    #[arg(long)]
+    pub spawn: bool,
+    /// Stream to a running viewer (default rerun+http://127.0.0.1:9876/proxy).
+    #[arg(long, value_name = "URL", num_args = 0..=1, default_missing_value = "rerun+http://127.0.0.1:9876/proxy")]
+    pub connect: Option<String>,
+    /// Write the recording to standard output (pipe it into `rerun -`).
+    #[arg(long)]
+    pub stdout: bool,
+    /// Detail of the recording [default: steps].
+    #[arg(long, value_enum, value_name = "LEVEL")]
+    pub record: Option<Level>,
+}
+
+impl RecordArgs {
+    pub fn wanted(&self) -> bool {
+        self.save.is_some() || self.spawn || self.connect.is_some() || self.stdout
+    }
+
+    pub fn level(&self) -> Level {
+        self.record.unwrap_or(Level::Steps)
+    }
+
+    /// Opens the stream described by the flags, with the granrec blueprint.
+    pub fn open(&self, scene: &Scene) -> Result<RecordingStream> {
+        let n = [
+            self.save.is_some(),
+            self.spawn,
+            self.connect.is_some(),
+            self.stdout,
+        ]
+        .iter()
+        .filter(|&&b| b)
+        .count();
+        anyhow::ensure!(n == 1, "choose one of --save, --spawn, --connect, --stdout");
+        let b = rerun::RecordingStreamBuilder::new("granrec")
+            .recording_id(format!(
+                "granrec-{}-{}-{}",
+                scene.method.name(),
+                scene.theta_c_deg,
+                scene.seed()
+            ))
+            .with_blueprint(blueprint());
+        let rec = if let Some(p) = &self.save {
+            // Fail now, with a clear message, rather than in the sink's thread.
+            std::fs::File::create(p)
+                .with_context(|| format!("cannot write recording {}", p.display()))?;
+            b.save(p)
+                .with_context(|| format!("cannot write recording {}", p.display()))?
+        } else if self.spawn {
+            b.spawn().context(
+                "cannot spawn the Rerun viewer (is `rerun` on PATH? pip install rerun-sdk)",
+            )?
+        } else if let Some(url) = &self.connect {
+            b.connect_grpc_opts(url.clone())
+                .with_context(|| format!("cannot connect to {url}"))?
+        } else {
+            b.stdout().context("cannot record to stdout")?
+        };
+        rec.set_log_time_enabled(false);
+        Ok(rec)
+    }
+}
+
+/// The layout the recording opens with: the bed beside the time series and
+/// the event log, paused at the start of the `particle` timeline.
+pub fn blueprint() -> rerun::blueprint::Blueprint {
+    use rerun::blueprint::{
+        Blueprint, Horizontal, Spatial2DView, TextLogView, TimePanel, TimeSeriesView, Vertical,
+        components::PlayState,
+    };
+    Blueprint::new(Horizontal::new([
+        Spatial2DView::new("bed").with_origin("/world").into(),
+        Vertical::new([
+            TimeSeriesView::new("metrics")
+                .with_origin("/metrics")
+                .into(),
+            TimeSeriesView::new("solver").with_origin("/solver").into(),
+            TextLogView::new("events").with_origin("/log").into(),
+        ])
+        .into(),
+    ]))
+    .with_time_panel(
+        TimePanel::new()
+            .with_timeline("particle")
+            .with_play_state(PlayState::Paused),
+    )
+}
+
+const FROZEN: [u8; 3] = [150, 150, 165];
+const MOVING: [u8; 3] = [255, 140, 0];
+const RELEASED: [u8; 3] = [60, 200, 80];
+const RATTLER: [u8; 3] = [220, 50, 50];
+const SUBSTRATE: [u8; 3] = [90, 90, 100];
+
+/// Counts of what was logged, so tests can compare a file with its run.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Logged {
+    pub particles: u64,
+    pub steps: u64,
+    pub sweeps: u64,
+    pub bed_frames: u64,
+}
+
+/// The Rerun observer.
+pub struct Recorder {
+    rec: RecordingStream,
+    level: Level,
+    d: f64,
+    rest_speed: f64,
+    step: u64,
+    sweep: u64,
+    particle: usize,
+    path: Vec<[f32; 2]>,
+    metrics_every: usize,
+    pub logged: Logged,
+    stop: Option<Arc<AtomicBool>>,
+    error: Option<String>,
+}
+
+impl Recorder {
+    pub fn new(rec: RecordingStream, level: Level, scene: &Scene) -> Self {
+        let n = scene.count();
+        Recorder {
+            rec,
+            level,
+            d: scene.diameter(),
+            rest_speed: scene.release.rest_speed,
+            step: 0,
+            sweep: 0,
+            particle: 0,
+            path: Vec::new(),
+            // Running metrics cost O(N) each: at most ~2000 evaluations a run.
+            metrics_every: n.div_ceil(2000).max(1),
+            logged: Logged::default(),
+            stop: None,
+            error: None,
+        }
+    }
+
+    /// Stops the run at the next disk or step when `flag` is set (Ctrl-C).
+    pub fn with_stop_flag(mut self, flag: Arc<AtomicBool>) -> Self {
+        self.stop = Some(flag);
+        self
+    }
+
+    /// The first logging error, if any (logging never aborts a run).
+    pub fn error(&self) -> Option<&str> {
+        self.error.as_deref()
+    }
+
+    /// Flushes everything to the sink (the file footer is written on drop).
+    pub fn finish(self) -> Result<Logged> {
+        self.rec
+            .flush_blocking()
+            .map_err(|e| anyhow::anyhow!("flushing the recording: {e}"))?;
+        Ok(self.logged.clone())
+    }
+
+    fn p(&self, v: DVec2) -> [f32; 2] {
+        [(v.x / self.d) as f32, (-v.y / self.d) as f32]
+    }
+
+    fn check(&mut self, r: rerun::RecordingStreamResult<()>) {
+        if let Err(e) = r {
+            if self.error.is_none() {
+                self.error = Some(e.to_string());
+            }
+        }
+    }
+
+    fn log_bed(&mut self, bed: &Bed, colors: Option<Vec<rerun::Color>>) {
+        let pos: Vec<[f32; 2]> = (bed.n_fixed..bed.len())
+            .map(|i| self.p(bed.pos[i]))
+            .collect();
+        let n = pos.len();
+        let colors = colors
+            .unwrap_or_else(|| vec![rerun::Color::from_rgb(FROZEN[0], FROZEN[1], FROZEN[2]); n]);
+        let radius = (bed.max_radius / self.d) as f32;
+        let r = self.rec.log(
+            "world/bed",
+            &rerun::Points2D::new(pos)
+                .with_radii([radius])
+                .with_colors(colors),
+        );
+        self.check(r);
+        self.logged.bed_frames += 1;
+    }
+
+    fn time_step(&mut self) {
+        self.step += 1;
+        self.logged.steps += 1;
+        self.rec.set_time_sequence("step", self.step as i64);
+    }
+}
+
+fn rgb(c: [u8; 3]) -> rerun::Color {
+    rerun::Color::from_rgb(c[0], c[1], c[2])
+}
+
+impl Observer for Recorder {
+    fn run_started(&mut self, scene: &Scene, bed: &Bed) {
+        let w = (bed.width / self.d) as f32;
+        let top = -((scene.count() as f64 / scene.box_.width_d) * 1.6 + 4.0) as f32;
+        let walls = rerun::LineStrips2D::new([vec![[0.0, top], [0.0, 0.0], [w, 0.0], [w, top]]])
+            .with_colors([rgb([80, 80, 90])])
+            .with_radii([0.02f32]);
+        let r = self.rec.log_static("world/box", &walls);
+        self.check(r);
+        if bed.n_fixed > 0 {
+            let subs: Vec<[f32; 2]> = (0..bed.n_fixed).map(|i| self.p(bed.pos[i])).collect();
+            let r = self.rec.log_static(
+                "world/substrate",
+                &rerun::Points2D::new(subs)
+                    .with_radii([(bed.radius[0] / self.d) as f32])
+                    .with_colors([rgb(SUBSTRATE)]),
+            );
+            self.check(r);
+        }
+        let text = format!(
+            "granrec {}: method {}, θc = {}°, {} disks, width {} d, seed {}",
+            env!("CARGO_PKG_VERSION"),
+            scene.method.name(),
+            scene.theta_c_deg,
+            scene.count(),
+            scene.box_.width_d,
+            scene.seed()
+        );
+        let r = self.rec.log_static("log/scene", &rerun::TextLog::new(text));
+        self.check(r);
+    }
+
+    fn disk_released(&mut self, particle: usize, at: DVec2) {
+        self.particle = particle;
+        self.logged.particles += 1;
+        self.rec.set_time_sequence("particle", particle as i64);
+        self.path.clear();
+        self.path.push(self.p(at));
+        if self.level >= Level::Steps {
+            let r = self.rec.log(
+                "world/falling",
+                &rerun::Points2D::new([self.p(at)])
+                    .with_radii([0.5f32])
+                    .with_colors([rgb(RELEASED)]),
+            );
+            self.check(r);
+        }
+    }
+
+    fn disk_landed(&mut self, _particle: usize, at: DVec2) {
+        self.path.push(self.p(at));
+    }
+
+    fn ca_step(&mut self, particle: usize, rule: &CaRule, at: DVec2) {
+        self.path.push(self.p(at));
+        if self.level < Level::Steps {
+            return;
+        }
+        self.time_step();
+        let text = match rule {
+            CaRule::Stick { on, theta } => format!(
+                "disk {particle}: sticks on {on:?} at θ = {:.2}°",
+                theta.to_degrees()
+            ),
+            CaRule::LocalMinimum { left, right } => {
+                format!("disk {particle}: local minimum between {left:?} and {right:?}")
+            }
+            CaRule::Floor => format!("disk {particle}: rests on the floor"),
+            CaRule::Rotate {
+                pivot,
+                from,
+                to,
+                hit,
+            } => format!(
+                "disk {particle}: rotates around {pivot} from {:.2}° to {:.2}°, {}",
+                from.to_degrees(),
+                to.to_degrees(),
+                hit.map_or("reaching the horizontal".to_string(), |h| format!(
+                    "meeting {h:?}"
+                ))
+            ),
+            CaRule::FallAgain { .. } => {
+                format!("disk {particle}: reached the horizontal, falls again")
+            }
+        };
+        let color = if rule.is_freeze() { FROZEN } else { RELEASED };
+        let p = self.p(at);
+        let r = self.rec.log(
+            "world/falling",
+            &rerun::Points2D::new([p])
+                .with_radii([0.5f32])
+                .with_colors([rgb(color)]),
+        );
+        self.check(r);
+        let r = self.rec.log(
+            "world/falling/path",
+            &rerun::LineStrips2D::new([self.path.clone()])
+                .with_radii([0.03f32])
+                .with_colors([rgb(RELEASED)]),
+        );
+        self.check(r);
+        let r = self.rec.log(
+            "log/ca",
+            &rerun::TextLog::new(text).with_level(rule.label()),
+        );
+        self.check(r);
+    }
+
+    fn disk_deposited(&mut self, particle: usize, bed: &Bed) {
+        self.rec.set_time_sequence("particle", particle as i64);
+        self.log_bed(bed, None);
+        if particle % self.metrics_every == 0 {
+            let m = crate::metrics::measure(bed, self.d, 1e-3 * self.d);
+            if let Some(rho) = m.rho {
+                let r = self.rec.log("metrics/rho", &rerun::Scalars::new([rho]));
+                self.check(r);
+            }
+            let r = self.rec.log("metrics/z", &rerun::Scalars::new([m.z]));
+            self.check(r);
+            let r = self
+                .rec
+                .log("metrics/anisotropy", &rerun::Scalars::new([m.anisotropy]));
+            self.check(r);
+        }
+    }
+
+    fn wants_cd_contacts(&self) -> bool {
+        self.level >= Level::Steps
+    }
+
+    fn cd_step(&mut self, v: &CdStepView) {
+        if self.level < Level::Steps {
+            return;
+        }
+        self.time_step();
+        self.rec.set_duration_secs("sim_time", v.sim_time);
+        for (name, x) in [
+            ("solver/sweeps", v.sweeps as f64),
+            ("solver/residual", v.residual),
+            ("solver/kinetic_energy", v.kinetic_energy),
+            ("solver/max_speed", v.max_speed),
+        ] {
+            let r = self.rec.log(name, &rerun::Scalars::new([x]));
+            self.check(r);
+        }
+        // Disks coloured by state: moving, resting, or carrying no load.
+        let bed = v.bed;
+        let mut loaded = vec![false; bed.len()];
+        for c in v.contacts {
+            if c.rn > 0.0 {
+                loaded[c.a] = true;
+                if let Other::Body(j) = c.b {
+                    loaded[j] = true;
+                }
+            }
+        }
+        let colors: Vec<rerun::Color> = (bed.n_fixed..bed.len())
+            .map(|i| {
+                let s = v.velocities[i].length() + bed.radius[i] * v.omegas[i].abs();
+                rgb(if i + 1 == bed.len() && s >= self.rest_speed {
+                    RELEASED
+                } else if s >= self.rest_speed {
+                    MOVING
+                } else if !loaded[i] {
+                    RATTLER
+                } else {
+                    FROZEN
+                })
+            })
+            .collect();
+        self.log_bed(bed, Some(colors));
+        // Contact network: a segment between centres per loaded contact.
+        let scale = v
+            .contacts
+            .iter()
+            .map(|c| c.rn)
+            .fold(0.0, f64::max)
+            .max(1e-300);
+        let mut strips = Vec::new();
+        let mut radii = Vec::new();
+        let mut colors = Vec::new();
+        for c in v.contacts.iter().filter(|c| c.rn > 0.0) {
+            let pa = bed.pos[c.a];
+            let pb = match c.b {
+                Other::Body(j) => {
+                    pa - c.normal
+                        * (pa - bed.pos[j])
+                            .length()
+                            .min(bed.radius[c.a] + bed.radius[j])
+                }
+                Other::Floor => DVec2::new(pa.x, 0.0),
+            };
+            strips.push(vec![self.p(pa), self.p(pb)]);
+            radii.push((0.02 + 0.12 * c.rn / scale) as f32);
+            colors.push(rgb(match c.status {
+                ContactStatus::Stick => [40, 110, 220],
+                ContactStatus::Rolling => [230, 60, 60],
+                ContactStatus::Sliding => [200, 60, 200],
+                ContactStatus::Open => [120, 120, 120],
+            }));
+        }
+        let r = self.rec.log(
+            "world/contacts",
+            &rerun::LineStrips2D::new(strips)
+                .with_radii(radii)
+                .with_colors(colors),
+        );
+        self.check(r);
+    }
+
+    fn wants_cd_sweeps(&self) -> bool {
+        self.level >= Level::Iterations
+    }
+
+    fn cd_sweep(&mut self, v: &CdSweepView) {
+        self.sweep += 1;
+        self.logged.sweeps += 1;
+        self.rec.set_time_sequence("sweep", self.sweep as i64);
+        let r = self
+            .rec
+            .log("solver/gs_residual", &rerun::Scalars::new([v.residual]));
+        self.check(r);
+    }
+
+    fn phase(&mut self, name: &str, _bed: &Bed) {
+        let r = self
+            .rec
+            .log("log/events", &rerun::TextLog::new(name.to_string()));
+        self.check(r);
+    }
+
+    fn run_finished(&mut self, bed: &Bed) {
+        self.log_bed(bed, None);
+        let r = self
+            .rec
+            .log("log/events", &rerun::TextLog::new("run finished"));
+        self.check(r);
+    }
+
+    fn should_stop(&self) -> bool {
+        self.stop
+            .as_ref()
+            .is_some_and(|f| f.load(Ordering::Relaxed))
+    }
+}
+
+impl Recorder {
+    /// Steps logged so far (CA relaxation steps and CD time steps).
+    pub fn steps(&self) -> u64 {
+        self.step
+    }
+}
