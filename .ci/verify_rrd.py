@@ -33,16 +33,20 @@ def main() -> int:
 
     print(f"{rrd}: {sum(rows.values())} rows in {len(rows)} entities; timelines {sorted(timelines)}")
     expect("world/bed rows", rows["world/bed"], rec["bed_frames"])
-    expect("particles released", rows["world/falling"] - (rec["steps"] if info["method"] == "ca" else 0), rec["particles"])
-    if info["method"] == "ca":
+    if rec["level"] != "particles":
+        expect("log/release rows (particles released)", rows["log/release"], rec["particles"])
+    run_steps = info["ca_steps"] if info["method"] == "ca" else info["cd"]["steps"]
+    if rec["level"] == "particles":
+        expect("no steps at the particles level", rec["steps"], 0)
+    elif info["method"] == "ca":
         expect("log/ca rows (CA relaxation steps)", rows["log/ca"], rec["steps"])
-        expect("steps reported by the run", rec["steps"], info["ca_steps"])
+        expect("steps reported by the run", rec["steps"], run_steps)
     else:
         expect("solver/sweeps rows (CD steps)", rows["solver/sweeps"], rec["steps"])
         expect("steps reported by the run", rec["steps"], info["cd"]["steps"])
         if rec["level"] == "iterations":
             expect("solver/gs_residual rows (sweeps)", rows["solver/gs_residual"], info["cd"]["sweeps"])
-    for t in ["particle", "step"]:
+    for t in ["particle"] + (["step"] if rec["level"] != "particles" else []):
         expect(f"timeline {t} present", t in timelines, True)
     expect("log_time absent", "log_time" in timelines, False)
     print("PASS" if not failures else f"FAIL: {failures}")

@@ -10,18 +10,19 @@
 //! Entities (lengths in diameters, y up — the 2D view draws y downward, so
 //! y is negated when logged):
 //! - `world/box`, `world/substrate`: static;
-//! - `world/bed`: every deposited disk as one `Points2D` batch (radius logged
-//!   once, positions and state colours when they change);
+//! - `world/bed`: every deposited disk as one `Points2D` batch with state
+//!   colours, logged when a disk is deposited and, during CD, whenever some
+//!   disk has moved by [`BED_FRAME_MOVE`] d since the last frame;
 //! - `world/falling` and `world/falling/path`: the disk being deposited;
 //! - `world/ca/pivot`, `log/ca`: the rule of each CA relaxation step;
 //! - `world/contacts`: CD contact network (width ∝ normal impulse, colour by
-//!   status);
+//!   status), when a disk is deposited (every step at `iterations`);
 //! - `solver/*`: sweeps, residual, kinetic energy, largest speed per CD step;
 //!   `solver/gs_residual` per sweep;
 //! - `metrics/*`: ρ, z, a after each deposited disk.
 
 use crate::bed::{Bed, Other};
-use crate::observer::{CaRule, CdStepView, CdSweepView, ContactStatus, Observer};
+use crate::observer::{CaRule, CdContactView, CdStepView, CdSweepView, ContactStatus, Observer};
 use crate::scene::Scene;
 use anyhow::{Context, Result};
 use glam::DVec2;
@@ -60,6 +61,10 @@ pub struct RecordArgs {
     /// Write the recording to standard output (pipe it into `rerun -`).
     #[arg(long)]
     pub stdout: bool,
+    /// Open the recording following the latest data (the default for
+    /// --spawn and --connect) instead of paused at the start.
+    #[arg(long)]
+    pub follow: bool,
     /// Detail of the recording [default: steps].
     #[arg(long, value_enum, value_name = "LEVEL")]
     pub record: Option<Level>,
@@ -93,7 +98,7 @@ impl RecordArgs {
                 scene.theta_c_deg,
                 scene.seed()
             ))
-            .with_blueprint(blueprint());
+            .with_blueprint(blueprint(self.follow || self.spawn || self.connect.is_some()));
         let rec = if let Some(p) = &self.save {
             // Fail now, with a clear message, rather than in the sink's thread.
             std::fs::File::create(p)
@@ -116,8 +121,9 @@ impl RecordArgs {
 }
 
 /// The layout the recording opens with: the bed beside the time series and
-/// the event log, paused at the start of the `particle` timeline.
-pub fn blueprint() -> rerun::blueprint::Blueprint {
+/// the event log, paused at the start of the `particle` timeline (or
+/// following the latest data, for live viewing).
+pub fn blueprint(follow: bool) -> rerun::blueprint::Blueprint {
     use rerun::blueprint::{
         Blueprint, Horizontal, Spatial2DView, TextLogView, TimePanel, TimeSeriesView, Vertical,
         components::PlayState,
@@ -133,11 +139,11 @@ pub fn blueprint() -> rerun::blueprint::Blueprint {
         ])
         .into(),
     ]))
-    .with_time_panel(
-        TimePanel::new()
-            .with_timeline("particle")
-            .with_play_state(PlayState::Paused),
-    )
+    .with_time_panel(TimePanel::new().with_timeline("particle").with_play_state(if follow {
+        PlayState::Following
+    } else {
+        PlayState::Paused
+    }))
 }
 
 const FROZEN: [u8; 3] = [150, 150, 165];
@@ -153,6 +159,7 @@ pub struct Logged {
     pub steps: u64,
     pub sweeps: u64,
     pub bed_frames: u64,
+    pub contact_frames: u64,
 }
 
 /// The Rerun observer.
@@ -169,6 +176,44 @@ pub struct Recorder {
     pub logged: Logged,
     stop: Option<Arc<AtomicBool>>,
     error: Option<String>,
+    /// Positions at the last bed frame.
+    framed: Vec<DVec2>,
+    /// A released disk is on its way (CD deposition, not relaxation).
+    falling: bool,
+    /// State colours and contacts of the last CD step.
+    colors: Vec<rerun::Color>,
+    contacts: Vec<CdContactView>,
+}
+
+/// A bed frame is logged when a disk has moved this far (in d) since the last.
+pub const BED_FRAME_MOVE: f64 = 0.05;
+
+/// Disks coloured by state: just released, moving, carrying no load, resting.
+fn state_colors(v: &CdStepView, rest_speed: f64) -> Vec<rerun::Color> {
+    let bed = v.bed;
+    let mut loaded = vec![false; bed.len()];
+    for c in v.contacts {
+        if c.rn > 0.0 {
+            loaded[c.a] = true;
+            if let Other::Body(j) = c.b {
+                loaded[j] = true;
+            }
+        }
+    }
+    (bed.n_fixed..bed.len())
+        .map(|i| {
+            let s = v.velocities[i].length() + bed.radius[i] * v.omegas[i].abs();
+            rgb(if i + 1 == bed.len() && s >= rest_speed {
+                RELEASED
+            } else if s >= rest_speed {
+                MOVING
+            } else if !loaded[i] {
+                RATTLER
+            } else {
+                FROZEN
+            })
+        })
+        .collect()
 }
 
 impl Recorder {
@@ -188,6 +233,10 @@ impl Recorder {
             logged: Logged::default(),
             stop: None,
             error: None,
+            framed: Vec::new(),
+            falling: false,
+            colors: Vec::new(),
+            contacts: Vec::new(),
         }
     }
 
@@ -238,6 +287,41 @@ impl Recorder {
         );
         self.check(r);
         self.logged.bed_frames += 1;
+        self.framed.clear();
+        self.framed.extend_from_slice(&bed.pos);
+    }
+
+    /// The contact network: a segment between centres per loaded contact,
+    /// width by normal impulse, colour by status.
+    fn log_contacts(&mut self, bed: &Bed, contacts: &[CdContactView]) {
+        let scale = contacts.iter().map(|c| c.rn).fold(0.0, f64::max).max(1e-300);
+        let mut strips = Vec::new();
+        let mut radii = Vec::new();
+        let mut colors = Vec::new();
+        for c in contacts.iter().filter(|c| c.rn > 0.0) {
+            let pa = bed.pos[c.a];
+            let pb = match c.b {
+                Other::Body(j) => pa - c.normal * (bed.radius[c.a] + bed.radius[j]),
+                Other::Floor => DVec2::new(pa.x, 0.0),
+            };
+            strips.push(vec![self.p(pa), self.p(pb)]);
+            radii.push((0.02 + 0.12 * c.rn / scale) as f32);
+            colors.push(rgb(match c.status {
+                ContactStatus::Stick => [40, 110, 220],
+                ContactStatus::Rolling => [230, 60, 60],
+                ContactStatus::Sliding => [200, 60, 200],
+                ContactStatus::Open => [120, 120, 120],
+            }));
+        }
+        let r = self.rec.log(
+            "world/contacts",
+            &rerun::LineStrips2D::new(strips)
+                .with_radii(radii)
+                .with_colors(colors)
+                .with_draw_order(40.0),
+        );
+        self.check(r);
+        self.logged.contact_frames += 1;
     }
 
     fn time_step(&mut self) {
@@ -289,7 +373,17 @@ impl Observer for Recorder {
         self.rec.set_time_sequence("particle", particle as i64);
         self.path.clear();
         self.path.push(self.p(at));
+        self.falling = true;
         if self.level >= Level::Steps {
+            let r = self.rec.log(
+                "log/release",
+                &rerun::TextLog::new(format!(
+                    "disk {particle} released at x = {:.4} d, y = {:.4} d",
+                    at.x / self.d,
+                    at.y / self.d
+                )),
+            );
+            self.check(r);
             let r = self.rec.log(
                 "world/falling",
                 &rerun::Points2D::new([self.p(at)])
@@ -360,8 +454,20 @@ impl Observer for Recorder {
     }
 
     fn disk_deposited(&mut self, particle: usize, bed: &Bed) {
+        self.falling = false;
         self.rec.set_time_sequence("particle", particle as i64);
-        self.log_bed(bed, None);
+        if self.level >= Level::Steps {
+            // The disk now belongs to the bed: no falling disk until the next.
+            let r = self.rec.log("world/falling", &rerun::Clear::recursive());
+            self.check(r);
+        }
+        let colors = (self.colors.len() == bed.n_deposited()).then(|| self.colors.clone());
+        self.log_bed(bed, colors);
+        if !self.contacts.is_empty() {
+            let contacts = std::mem::take(&mut self.contacts);
+            self.log_contacts(bed, &contacts);
+            self.contacts = contacts;
+        }
         if particle % self.metrics_every == 0 {
             let m = crate::metrics::measure(bed, self.d, 1e-3 * self.d);
             if let Some(rho) = m.rho {
@@ -378,10 +484,16 @@ impl Observer for Recorder {
     }
 
     fn wants_cd_contacts(&self) -> bool {
-        self.level >= Level::Steps
+        true
     }
 
     fn cd_step(&mut self, v: &CdStepView) {
+        let bed = v.bed;
+        // Keep the state of this step: the frame logged when the disk is
+        // deposited shows it.
+        self.colors = state_colors(v, self.rest_speed);
+        self.contacts.clear();
+        self.contacts.extend_from_slice(v.contacts);
         if self.level < Level::Steps {
             return;
         }
@@ -396,69 +508,35 @@ impl Observer for Recorder {
             let r = self.rec.log(name, &rerun::Scalars::new([x]));
             self.check(r);
         }
-        // Disks coloured by state: moving, resting, or carrying no load.
-        let bed = v.bed;
-        let mut loaded = vec![false; bed.len()];
-        for c in v.contacts {
-            if c.rn > 0.0 {
-                loaded[c.a] = true;
-                if let Other::Body(j) = c.b {
-                    loaded[j] = true;
-                }
-            }
+        let newest = bed.len() - 1;
+        if self.falling {
+            let p = self.p(bed.pos[newest]);
+            self.path.push(p);
+            let r = self.rec.log(
+                "world/falling",
+                &rerun::Points2D::new([p])
+                    .with_radii([0.5f32])
+                    .with_colors([rgb(RELEASED)]),
+            );
+            self.check(r);
         }
-        let colors: Vec<rerun::Color> = (bed.n_fixed..bed.len())
-            .map(|i| {
-                let s = v.velocities[i].length() + bed.radius[i] * v.omegas[i].abs();
-                rgb(if i + 1 == bed.len() && s >= self.rest_speed {
-                    RELEASED
-                } else if s >= self.rest_speed {
-                    MOVING
-                } else if !loaded[i] {
-                    RATTLER
-                } else {
-                    FROZEN
-                })
-            })
-            .collect();
-        self.log_bed(bed, Some(colors));
-        // Contact network: a segment between centres per loaded contact.
-        let scale = v
-            .contacts
-            .iter()
-            .map(|c| c.rn)
-            .fold(0.0, f64::max)
-            .max(1e-300);
-        let mut strips = Vec::new();
-        let mut radii = Vec::new();
-        let mut colors = Vec::new();
-        for c in v.contacts.iter().filter(|c| c.rn > 0.0) {
-            let pa = bed.pos[c.a];
-            let pb = match c.b {
-                Other::Body(j) => {
-                    pa - c.normal
-                        * (pa - bed.pos[j])
-                            .length()
-                            .min(bed.radius[c.a] + bed.radius[j])
-                }
-                Other::Floor => DVec2::new(pa.x, 0.0),
-            };
-            strips.push(vec![self.p(pa), self.p(pb)]);
-            radii.push((0.02 + 0.12 * c.rn / scale) as f32);
-            colors.push(rgb(match c.status {
-                ContactStatus::Stick => [40, 110, 220],
-                ContactStatus::Rolling => [230, 60, 60],
-                ContactStatus::Sliding => [200, 60, 200],
-                ContactStatus::Open => [120, 120, 120],
-            }));
+        // The whole bed is logged again only once some disk has moved by
+        // BED_FRAME_MOVE since the last frame (every step at `iterations`):
+        // a creeping bed does not cost a frame per step.
+        let moved = (bed.n_fixed..bed.len()).any(|i| {
+            self.framed
+                .get(i)
+                .is_none_or(|q| (bed.pos[i] - *q).length() > BED_FRAME_MOVE * self.d)
+        });
+        if moved || self.level >= Level::Iterations {
+            let colors = self.colors.clone();
+            self.log_bed(bed, Some(colors));
         }
-        let r = self.rec.log(
-            "world/contacts",
-            &rerun::LineStrips2D::new(strips)
-                .with_radii(radii)
-                .with_colors(colors),
-        );
-        self.check(r);
+        if self.level >= Level::Iterations {
+            let contacts = std::mem::take(&mut self.contacts);
+            self.log_contacts(bed, &contacts);
+            self.contacts = contacts;
+        }
     }
 
     fn wants_cd_sweeps(&self) -> bool {

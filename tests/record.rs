@@ -89,8 +89,8 @@ fn ca_recording_holds_every_disk_and_relaxation_step() {
     );
     assert_eq!(
         rows["world/falling"] as u64,
-        ca_steps + 60,
-        "release + every step"
+        ca_steps + 2 * 60,
+        "release, every step, and cleared at the deposit"
     );
     assert_eq!(rows["world/bed"] as u64, logged.bed_frames);
     assert_eq!(logged.bed_frames, 61, "after each disk, and the final bed");
@@ -131,7 +131,10 @@ fn cd_recording_holds_every_time_step_and_sweep() {
     assert_eq!(logged.sweeps, cd.sweeps);
     assert_eq!(rows["solver/sweeps"] as u64, cd.steps);
     assert_eq!(rows["solver/gs_residual"] as u64, cd.sweeps);
-    assert_eq!(rows["world/contacts"] as u64, cd.steps);
+    assert_eq!(rows["world/contacts"] as u64, logged.contact_frames);
+    assert_eq!(logged.contact_frames, cd.steps + 6, "every step, and each deposited disk");
+    assert_eq!(rows["world/bed"] as u64, logged.bed_frames);
+    assert_eq!(rows["log/release"], 6);
 }
 
 #[test]
