@@ -13,11 +13,20 @@ fn median(mut v: Vec<f64>) -> f64 {
 }
 
 fn main() -> anyhow::Result<()> {
-    let a: Vec<usize> = std::env::args().skip(1).map(|s| s.parse().unwrap()).collect();
-    let (ca_n, cd_n, reps) = (a.first().copied().unwrap_or(1000), a.get(1).copied().unwrap_or(100), a.get(2).copied().unwrap_or(5));
+    let a: Vec<usize> = std::env::args()
+        .skip(1)
+        .map(|s| s.parse().unwrap())
+        .collect();
+    let (ca_n, cd_n, reps) = (
+        a.first().copied().unwrap_or(1000),
+        a.get(1).copied().unwrap_or(100),
+        a.get(2).copied().unwrap_or(5),
+    );
     let dir = std::env::temp_dir().join("granrec-record-cost");
     std::fs::create_dir_all(&dir)?;
-    println!("| method | disks | level | headless median (s) | recorded median (s) | ratio | file (MB) |");
+    println!(
+        "| method | disks | level | headless median (s) | recorded median (s) | ratio | file (MB) |"
+    );
     println!("|---|---|---|---|---|---|---|");
     for (method, n) in [(Method::Ca, ca_n), (Method::Cd, cd_n)] {
         let mut s = Scene::default();
@@ -41,7 +50,12 @@ fn main() -> anyhow::Result<()> {
             }
             let (h, r) = (median(th), median(tr));
             let mb = std::fs::metadata(&path)?.len() as f64 / 1e6;
-            println!("| {} | {n} | {:?} | {h:.4} | {r:.4} | {:.2} | {mb:.2} |", method.name(), level, r / h);
+            println!(
+                "| {} | {n} | {:?} | {h:.4} | {r:.4} | {:.2} | {mb:.2} |",
+                method.name(),
+                level,
+                r / h
+            );
         }
     }
     Ok(())

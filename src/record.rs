@@ -98,7 +98,9 @@ impl RecordArgs {
                 scene.theta_c_deg,
                 scene.seed()
             ))
-            .with_blueprint(blueprint(self.follow || self.spawn || self.connect.is_some()));
+            .with_blueprint(blueprint(
+                self.follow || self.spawn || self.connect.is_some(),
+            ));
         let rec = if let Some(p) = &self.save {
             // Fail now, with a clear message, rather than in the sink's thread.
             std::fs::File::create(p)
@@ -139,11 +141,15 @@ pub fn blueprint(follow: bool) -> rerun::blueprint::Blueprint {
         ])
         .into(),
     ]))
-    .with_time_panel(TimePanel::new().with_timeline("particle").with_play_state(if follow {
-        PlayState::Following
-    } else {
-        PlayState::Paused
-    }))
+    .with_time_panel(
+        TimePanel::new()
+            .with_timeline("particle")
+            .with_play_state(if follow {
+                PlayState::Following
+            } else {
+                PlayState::Paused
+            }),
+    )
 }
 
 const FROZEN: [u8; 3] = [150, 150, 165];
@@ -228,8 +234,8 @@ impl Recorder {
             sweep: 0,
             particle: 0,
             path: Vec::new(),
-            // Running metrics cost O(N) each: at most ~2000 evaluations a run.
-            metrics_every: n.div_ceil(2000).max(1),
+            // Running metrics cost O(N) each: at most 100 evaluations a run.
+            metrics_every: n.div_ceil(100).max(1),
             logged: Logged::default(),
             stop: None,
             error: None,
@@ -294,7 +300,11 @@ impl Recorder {
     /// The contact network: a segment between centres per loaded contact,
     /// width by normal impulse, colour by status.
     fn log_contacts(&mut self, bed: &Bed, contacts: &[CdContactView]) {
-        let scale = contacts.iter().map(|c| c.rn).fold(0.0, f64::max).max(1e-300);
+        let scale = contacts
+            .iter()
+            .map(|c| c.rn)
+            .fold(0.0, f64::max)
+            .max(1e-300);
         let mut strips = Vec::new();
         let mut radii = Vec::new();
         let mut colors = Vec::new();

@@ -127,6 +127,11 @@ pub fn table(scene: &Scene, out: &RunOutput) -> String {
             cd.unconverged_steps
         );
         s += &format!(
+            "  CD contacts             {:.1} per step, {:.1} local solves per sweep (active set)\n",
+            cd.mean_contacts,
+            cd.visits as f64 / cd.sweeps.max(1) as f64
+        );
+        s += &format!(
             "  CD final state          max speed {:.2e} m/s, kinetic energy {:.2e} J, {}\n",
             cd.final_max_speed,
             cd.final_kinetic_energy,

@@ -121,7 +121,8 @@ pub struct CdSpec {
     pub gravity: f64,
     /// Velocity barrier (m/s): every disk's speed is capped. Paper: 0.3.
     pub vmax: f64,
-    /// Gauss–Seidel convergence tolerance on the normalised impulse change.
+    /// Gauss–Seidel convergence tolerance: largest body-velocity change over
+    /// a pair of sweeps, in units of g·dt (see docs/physics.md for why 1e-5).
     pub tolerance: f64,
     /// Which norm of the impulse change the tolerance applies to.
     pub norm: crate::cd::Norm,
@@ -196,9 +197,9 @@ impl Default for CdSpec {
             dt: 0.003,
             gravity: 100.0,
             vmax: 0.3,
-            tolerance: 1e-4,
+            tolerance: 1e-5,
             norm: crate::cd::Norm::Max,
-            max_sweeps: 200,
+            max_sweeps: 1000,
             shuffle: false,
             alert_d: 0.1,
         }

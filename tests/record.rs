@@ -96,7 +96,7 @@ fn ca_recording_holds_every_disk_and_relaxation_step() {
     assert_eq!(logged.bed_frames, 61, "after each disk, and the final bed");
     assert_eq!(rows["world/substrate"], 1);
     assert_eq!(rows["world/box"], 1);
-    assert_eq!(rows["metrics/z"], 60);
+    assert_eq!(rows["metrics/z"], 60, "n ≤ 100: after every disk");
 }
 
 #[test]
@@ -132,7 +132,11 @@ fn cd_recording_holds_every_time_step_and_sweep() {
     assert_eq!(rows["solver/sweeps"] as u64, cd.steps);
     assert_eq!(rows["solver/gs_residual"] as u64, cd.sweeps);
     assert_eq!(rows["world/contacts"] as u64, logged.contact_frames);
-    assert_eq!(logged.contact_frames, cd.steps + 6, "every step, and each deposited disk");
+    assert_eq!(
+        logged.contact_frames,
+        cd.steps + 6,
+        "every step, and each deposited disk"
+    );
     assert_eq!(rows["world/bed"] as u64, logged.bed_frames);
     assert_eq!(rows["log/release"], 6);
 }

@@ -121,6 +121,8 @@ struct Contact {
 #[derive(Clone, Copy, Debug, Default)]
 pub struct StepStats {
     pub sweeps: u32,
+    /// Local problems solved in the step (contacts visited over all sweeps).
+    pub visits: u64,
     pub residual: f64,
     pub converged: bool,
     pub contacts: usize,
@@ -133,6 +135,8 @@ pub struct StepStats {
 pub struct CdStats {
     pub steps: u64,
     pub sweeps: u64,
+    /// Local problems solved over the run (the active set skips the rest).
+    pub visits: u64,
     pub mean_sweeps_per_step: f64,
     pub max_sweeps_in_a_step: u32,
     pub unconverged_steps: u64,
@@ -154,6 +158,7 @@ impl CdStats {
     fn add(&mut self, s: &StepStats, dt: f64) {
         self.steps += 1;
         self.sweeps += s.sweeps as u64;
+        self.visits += s.visits;
         self.max_sweeps_in_a_step = self.max_sweeps_in_a_step.max(s.sweeps);
         if !s.converged {
             self.unconverged_steps += 1;
@@ -195,12 +200,11 @@ pub struct Solver {
     contacts: Vec<Contact>,
     warm: Vec<(u64, [f64; 3])>,
     order: Vec<u32>,
-    /// Contacts of each body (CSR: `adj_start[i]..adj_start[i+1]` in `adj`).
-    adj_start: Vec<u32>,
-    adj: Vec<u32>,
-    /// Contacts to visit in the current and the next sweep.
-    active: Vec<bool>,
-    next_active: Vec<bool>,
+    /// Bodies changed in the last sweep (their contacts are visited) and in
+    /// the current one.
+    hot: Vec<bool>,
+    hot_next: Vec<bool>,
+    visits: u64,
     v_prev: Vec<DVec2>,
     omega_prev: Vec<f64>,
     rng: TieBreak,
@@ -222,10 +226,9 @@ impl Solver {
             contacts: Vec::new(),
             warm: Vec::new(),
             order: Vec::new(),
-            adj_start: Vec::new(),
-            adj: Vec::new(),
-            active: Vec::new(),
-            next_active: Vec::new(),
+            hot: Vec::new(),
+            hot_next: Vec::new(),
+            visits: 0,
             v_prev: Vec::new(),
             omega_prev: Vec::new(),
             rng: TieBreak::new(scene.seed() ^ 0x5eed_0f_c0de),
@@ -289,6 +292,7 @@ impl Solver {
         let (ke, vmax) = self.kinetic(bed);
         let stats = StepStats {
             sweeps,
+            visits: self.visits,
             residual,
             converged,
             contacts: self.contacts.len(),
@@ -348,45 +352,6 @@ impl Solver {
             });
         }
         self.contacts.sort_unstable_by_key(|c| c.key);
-        self.build_adjacency(bed.len());
-    }
-
-    fn build_adjacency(&mut self, nbodies: usize) {
-        self.adj_start.clear();
-        self.adj_start.resize(nbodies + 1, 0);
-        for c in &self.contacts {
-            self.adj_start[c.a as usize + 1] += 1;
-            if let Other::Body(j) = c.b {
-                self.adj_start[j + 1] += 1;
-            }
-        }
-        for i in 0..nbodies {
-            self.adj_start[i + 1] += self.adj_start[i];
-        }
-        self.adj.clear();
-        self.adj.resize(self.adj_start[nbodies] as usize, 0);
-        let mut fill: Vec<u32> = self.adj_start[..nbodies].to_vec();
-        for (k, c) in self.contacts.iter().enumerate() {
-            let a = c.a as usize;
-            self.adj[fill[a] as usize] = k as u32;
-            fill[a] += 1;
-            if let Other::Body(j) = c.b {
-                self.adj[fill[j] as usize] = k as u32;
-                fill[j] += 1;
-            }
-        }
-    }
-
-    /// Marks every contact of body `i` for the next sweep (fixed bodies
-    /// transmit nothing: their velocity never changes).
-    #[inline]
-    fn wake_contacts_of(&mut self, i: usize) {
-        if self.inv_m[i] == 0.0 {
-            return;
-        }
-        for p in self.adj_start[i]..self.adj_start[i + 1] {
-            self.next_active[self.adj[p as usize] as usize] = true;
-        }
     }
 
     fn free_velocities(&mut self, bed: &Bed) {
@@ -481,17 +446,18 @@ impl Solver {
         let mut sweeps = 0;
         let want_sweeps = obs.wants_cd_sweeps();
         // Active-set Gauss–Seidel: the first sweep visits every contact; a
-        // later sweep visits only contacts sharing a body with one whose
-        // impulse changed by more than a tenth of the tolerance in the sweep
-        // before. A skipped contact sees neighbours that moved by less than
-        // that, so the converged solution is the same to the tolerance, and a
-        // static bed costs one sweep while the impact of a new disk is
-        // resolved where it happens.
-        let wake = 0.1 * self.params.tolerance * scale;
-        self.active.clear();
-        self.active.resize(nc, true);
-        self.next_active.clear();
-        self.next_active.resize(nc, false);
+        // later sweep visits only contacts with a body that some contact
+        // changed by more than a tenth of the tolerance in the sweep before.
+        // A skipped contact sees bodies that moved by less than that, so the
+        // converged solution is the same to the tolerance, and the work of a
+        // sweep goes where the bed is changing.
+        let wake2 = (0.1 * self.params.tolerance * scale).powi(2);
+        self.visits = 0;
+        let nb = self.v.len();
+        self.hot.clear();
+        self.hot.resize(nb, true);
+        self.hot_next.clear();
+        self.hot_next.resize(nb, false);
         while sweeps < self.params.max_sweeps {
             sweeps += 1;
             if self.params.shuffle {
@@ -517,39 +483,71 @@ impl Solver {
             // one contact per sweep.
             let backward = sweeps % 2 == 0;
             let mut any = false;
+            // Split borrows: the loop reads and writes contacts and body
+            // velocities in place, without copying a contact.
+            let Solver {
+                contacts,
+                v,
+                omega,
+                inv_m,
+                inv_i,
+                order,
+                hot,
+                hot_next,
+                visits,
+                ..
+            } = &mut *self;
             for idx in 0..nc {
-                let k = self.order[if backward { nc - 1 - idx } else { idx }] as usize;
-                if !self.active[k] {
+                let k = order[if backward { nc - 1 - idx } else { idx }] as usize;
+                let c = &mut contacts[k];
+                let a = c.a as usize;
+                let j = match c.b {
+                    Other::Body(j) => j,
+                    Other::Floor => usize::MAX,
+                };
+                // Active set: skip a contact whose bodies did not change.
+                if !hot[a] && (j == usize::MAX || !hot[j]) {
                     continue;
                 }
-                let c = self.contacts[k];
-                let u = self.local_velocity(&c);
-                let w = &c.w;
+                *visits += 1;
+                let (vb, wb) = if j == usize::MAX {
+                    (DVec2::ZERO, 0.0)
+                } else {
+                    (v[j], omega[j])
+                };
+                let dv = v[a] - vb;
+                let w = c.w;
                 let uf = [
-                    u[0] - w.nn * c.r[0],
-                    u[1] - w.tt * c.r[1] - w.tr * c.r[2],
-                    u[2] - w.tr * c.r[1] - w.rr * c.r[2],
+                    dv.dot(c.n) - w.nn * c.r[0],
+                    dv.dot(c.t) + c.ra * omega[a] + c.rb * wb - w.tt * c.r[1] - w.tr * c.r[2],
+                    omega[a] - wb - w.tr * c.r[1] - w.rr * c.r[2],
                 ];
-                let Local { rn, rt, m, status } = law::solve(&law, w, uf, c.un_min, c.r_roll);
+                let Local { rn, rt, m, status } = law::solve(&law, &w, uf, c.un_min, c.r_roll);
                 let d = [rn - c.r[0], rt - c.r[1], m - c.r[2]];
-                if d != [0.0; 3] {
-                    self.apply(&c, d);
+                c.r = [rn, rt, m];
+                c.status = status;
+                if d == [0.0; 3] {
+                    continue;
                 }
-                let ck = &mut self.contacts[k];
-                ck.r = [rn, rt, m];
-                ck.status = status;
+                let p = c.n * d[0] + c.t * d[1];
+                v[a] += p * inv_m[a];
+                omega[a] += (c.ra * d[1] + d[2]) * inv_i[a];
+                if j != usize::MAX {
+                    v[j] -= p * inv_m[j];
+                    omega[j] += (c.rb * d[1] - d[2]) * inv_i[j];
+                }
                 let dm = d[2] / c.r_roll;
-                let change2 = d[0] * d[0] + d[1] * d[1] + dm * dm;
-                if change2 > wake * wake {
+                if d[0] * d[0] + d[1] * d[1] + dm * dm > wake2 {
                     any = true;
-                    self.wake_contacts_of(c.a as usize);
-                    if let Other::Body(j) = c.b {
-                        self.wake_contacts_of(j);
+                    hot_next[a] = true;
+                    // A fixed body never changes: it wakes nothing.
+                    if j != usize::MAX && inv_m[j] > 0.0 {
+                        hot_next[j] = true;
                     }
                 }
             }
-            std::mem::swap(&mut self.active, &mut self.next_active);
-            self.next_active.fill(false);
+            std::mem::swap(&mut self.hot, &mut self.hot_next);
+            self.hot_next.fill(false);
             // A forward–backward pair is the unit of convergence.
             let pair_done = sweeps % 2 == 0 || !any;
             if pair_done {
