@@ -118,10 +118,10 @@ impl Bed {
         let mut out = Vec::new();
         for a in self.n_fixed..self.len() {
             self.contacts_of(a, tol, |c| {
-                if let Other::Body(b) = c.b {
-                    if b >= a {
-                        return;
-                    }
+                if let Other::Body(b) = c.b
+                    && b >= a
+                {
+                    return;
                 }
                 out.push(c);
             });

@@ -127,13 +127,13 @@ fn decide(t: &[Touch], theta_c: f64, tie: &mut TieBreak) -> Decision {
         .enumerate()
         .filter(|(_, c)| c.theta < 0.0)
         .max_by(|x, y| x.1.theta.total_cmp(&y.1.theta));
-    if let (Some((ia, ta)), Some((ib, tb))) = (a, b) {
-        if ta.theta - tb.theta < std::f64::consts::PI {
-            return Decision::Pocket {
-                left: ia,
-                right: ib,
-            };
-        }
+    if let (Some((ia, ta)), Some((ib, tb))) = (a, b)
+        && ta.theta - tb.theta < std::f64::consts::PI
+    {
+        return Decision::Pocket {
+            left: ia,
+            right: ib,
+        };
     }
     // Rule 3: pivot on the most vertical support.
     let Some((k, p)) = t
@@ -320,10 +320,10 @@ pub fn deposit<O: Observer>(
                 // and a θc = 0 lattice drifts by ×1.2 per layer (1e-9 d after
                 // 84 layers).
                 let (ta, tb) = (t[left], t[right]);
-                if let Some(q) = pocket(bed, p, r, ta, tb) {
-                    if (q - p).length() < 10.0 * tol {
-                        p = DVec2::new(wrap_x(q.x, bed.width), q.y);
-                    }
+                if let Some(q) = pocket(bed, p, r, ta, tb)
+                    && (q - p).length() < 10.0 * tol
+                {
+                    p = DVec2::new(wrap_x(q.x, bed.width), q.y);
                 }
                 let rule = CaRule::LocalMinimum {
                     left: ta.other,
@@ -416,11 +416,11 @@ fn first_hit(
             return;
         }
         let d = bed.pos[b] + DVec2::new(shift, 0.0) - c;
-        if let Some(adv) = arc_entry(theta0, dir, big_r, d, r + bed.radius[b], slack, tol) {
-            if adv < best {
-                best = adv;
-                hit = Some(Other::Body(b));
-            }
+        if let Some(adv) = arc_entry(theta0, dir, big_r, d, r + bed.radius[b], slack, tol)
+            && adv < best
+        {
+            best = adv;
+            hit = Some(Other::Body(b));
         }
     });
     if bed.floor {

@@ -101,10 +101,10 @@ pub fn contact_counts(bed: &Bed, contacts: &[Contact]) -> Vec<u32> {
     let mut q = vec![0u32; bed.n_deposited()];
     for c in contacts {
         q[c.a - bed.n_fixed] += 1;
-        if let crate::bed::Other::Body(b) = c.b {
-            if b >= bed.n_fixed {
-                q[b - bed.n_fixed] += 1;
-            }
+        if let crate::bed::Other::Body(b) = c.b
+            && b >= bed.n_fixed
+        {
+            q[b - bed.n_fixed] += 1;
         }
     }
     q

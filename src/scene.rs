@@ -128,6 +128,10 @@ pub struct CdSpec {
     pub norm: crate::cd::Norm,
     /// Largest number of Gauss–Seidel sweeps in one time step.
     pub max_sweeps: i64,
+    /// Gauss–Seidel relaxation ω in (0, 1]: each local solve moves the
+    /// impulse by ω of the way to its solution (< 1 damps the cycles a
+    /// non-associated rolling law allows).
+    pub relaxation: f64,
     /// Visit the contacts in a freshly shuffled order every sweep.
     pub shuffle: bool,
     /// Alert distance of contact detection, in diameters.
@@ -200,6 +204,7 @@ impl Default for CdSpec {
             tolerance: 1e-5,
             norm: crate::cd::Norm::Max,
             max_sweeps: 1000,
+            relaxation: 0.8,
             shuffle: false,
             alert_d: 0.1,
         }
@@ -367,6 +372,12 @@ impl Scene {
             "cd.tolerance",
             "in (0, 1)",
             c.tolerance,
+        )?;
+        check(
+            c.relaxation.is_finite() && c.relaxation > 0.0 && c.relaxation <= 1.0,
+            "cd.relaxation",
+            "in (0, 1]",
+            c.relaxation,
         )?;
         check(
             (1..=1_000_000).contains(&c.max_sweeps),

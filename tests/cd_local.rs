@@ -185,3 +185,44 @@ fn steepest_descent_rolls_off_a_disk_placed_slightly_off_centre() {
     );
     assert!(bed.pos[1].y < p0.y - 0.5 * s.diameter());
 }
+
+#[test]
+fn coulomb_sliding_is_an_effect_a_scene_can_add() {
+    // No rolling (θc = 90°): a disk at 30° on a fixed disk can only slide.
+    // With μs = 1 > tan 30° it holds; with μs = 0.3 < tan 30° it slides off.
+    for (mu, holds) in [(1.0, true), (0.3, false)] {
+        let mut s = scene(90.0);
+        s.effects.sliding_friction = Some(mu);
+        let mut bed = bed_with(&s, &[(8.0, 3.0)], &[on_slope(30.0)]);
+        let p0 = bed.pos[1];
+        run_for(&s, &mut bed, 0.5);
+        let moved = (bed.pos[1] - p0).length() / s.diameter();
+        if holds {
+            assert!(moved < 1e-4, "μs = {mu}: moved {moved} d");
+        } else {
+            assert!(moved > 0.3, "μs = {mu}: moved only {moved} d");
+        }
+    }
+}
+
+#[test]
+fn restitution_is_an_effect_a_scene_can_add() {
+    // A disk falling at the velocity barrier onto the floor rebounds at e
+    // times its impact speed with Newton's law, and not at all with e = 0.
+    for e in [0.0, 0.5] {
+        let mut s = scene(0.0);
+        s.effects.restitution = e;
+        let mut bed = bed_with(&s, &[], &[(8.0, 2.5)]);
+        let mut solver = Solver::new(&s, &bed);
+        let mut up: f64 = 0.0;
+        for _ in 0..60 {
+            solver.step(&mut bed, &mut ());
+            up = up.max(solver.v[0].y);
+        }
+        let want = e * s.cd.vmax;
+        assert!(
+            (up - want).abs() < 0.05 * s.cd.vmax,
+            "e = {e}: rebound {up} m/s, want {want}"
+        );
+    }
+}

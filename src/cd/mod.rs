@@ -58,6 +58,9 @@ pub struct CdParams {
     pub tolerance: f64,
     pub norm: Norm,
     pub max_sweeps: u32,
+    /// Gauss–Seidel relaxation ω ∈ (0, 1]: each contact moves its impulse
+    /// by ω of the way to its local solution.
+    pub relaxation: f64,
     pub shuffle: bool,
     /// Alert distance (m): at least two bodies' travel `2·vmax·dt` per step,
     /// so no contact can close unseen.
@@ -88,6 +91,7 @@ impl CdParams {
             tolerance: c.tolerance,
             norm: c.norm,
             max_sweeps: c.max_sweeps as u32,
+            relaxation: c.relaxation,
             shuffle: c.shuffle,
             alert: (c.alert_d * scene.diameter()).max(2.2 * c.vmax * c.dt),
             law: Law {
@@ -231,7 +235,7 @@ impl Solver {
             visits: 0,
             v_prev: Vec::new(),
             omega_prev: Vec::new(),
-            rng: TieBreak::new(scene.seed() ^ 0x5eed_0f_c0de),
+            rng: TieBreak::new(scene.seed() ^ 0x005e_ed0f_c0de),
             views: Vec::new(),
             step_index: 0,
             time: 0.0,
@@ -452,6 +456,7 @@ impl Solver {
         // converged solution is the same to the tolerance, and the work of a
         // sweep goes where the bed is changing.
         let wake2 = (0.1 * self.params.tolerance * scale).powi(2);
+        let relax = self.params.relaxation;
         self.visits = 0;
         let nb = self.v.len();
         self.hot.clear();
@@ -523,7 +528,14 @@ impl Solver {
                     omega[a] - wb - w.tr * c.r[1] - w.rr * c.r[2],
                 ];
                 let Local { rn, rt, m, status } = law::solve(&law, &w, uf, c.un_min, c.r_roll);
-                let d = [rn - c.r[0], rt - c.r[1], m - c.r[2]];
+                // Under-relaxation: a convex combination of two admissible
+                // impulses (the admissible set is a convex cone) is admissible.
+                let d = [
+                    relax * (rn - c.r[0]),
+                    relax * (rt - c.r[1]),
+                    relax * (m - c.r[2]),
+                ];
+                let (rn, rt, m) = (c.r[0] + d[0], c.r[1] + d[1], c.r[2] + d[2]);
                 c.r = [rn, rt, m];
                 c.status = status;
                 if d == [0.0; 3] {

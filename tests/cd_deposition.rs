@@ -1,0 +1,321 @@
+//! Contact-dynamics runs as a whole: every run ends static, balanced, without
+//! overlap or NaN; no energy is created; the paper's comparisons with CA.
+
+use glam::DVec2;
+use granrec::bed::Bed;
+use granrec::cd::{CdStats, Solver, settle};
+use granrec::deposition::run;
+use granrec::observer::{CdStepView, Observer};
+use granrec::scene::{Method, Scene, SubstrateKind};
+
+/// The end state every CD run must reach (SPEC; docs/physics.md). The force
+/// and torque residuals are those of the last step's impulses against the
+/// weight: at rest the velocity change per step is below the solver tolerance
+/// (1e-5 g dt) plus the rest speed's share, so 1e-2 m g is a loose bound that
+/// a wrong law (a missing rolling torque, a lost impulse) exceeds by far.
+fn assert_final_state(what: &str, out: &granrec::deposition::RunOutput, s: &Scene) {
+    let cd = out.cd.as_ref().expect("a CD run");
+    assert!(
+        out.bed.pos.iter().all(|p| p.is_finite()),
+        "{what}: NaN position"
+    );
+    // `settled` (10 quiet steps in a row) can miss by a noisy step; what must
+    // hold is the end state itself.
+    assert!(
+        cd.final_force_imbalance < 1e-2,
+        "{what}: force imbalance {} m g",
+        cd.final_force_imbalance
+    );
+    assert!(
+        cd.final_torque_imbalance < 1e-2,
+        "{what}: torque imbalance {} m g r",
+        cd.final_torque_imbalance
+    );
+    assert!(
+        cd.final_max_overlap_d < 1e-3,
+        "{what}: overlap {} d",
+        cd.final_max_overlap_d
+    );
+    assert!(
+        cd.final_max_speed < s.release.rest_speed,
+        "{what}: still moving at {}",
+        cd.final_max_speed
+    );
+    let m = s.disks.density * std::f64::consts::PI * s.radius().powi(2);
+    let ke_rest = 0.5 * m * s.release.rest_speed.powi(2) * out.bed.n_deposited() as f64;
+    assert!(
+        cd.final_kinetic_energy < ke_rest,
+        "{what}: kinetic energy {}",
+        cd.final_kinetic_energy
+    );
+}
+
+fn small(method: Method, tc: f64, n: i64, seed: i64) -> Scene {
+    let mut s = Scene::default();
+    s.method = method;
+    s.theta_c_deg = tc;
+    s.disks.count = n;
+    s.box_.width_d = 10.0;
+    s.release.seed = seed;
+    s
+}
+
+#[test]
+fn cd_runs_end_static_balanced_and_without_overlap() {
+    for (tc, sub) in [
+        (0.0, SubstrateKind::Row),
+        (20.0, SubstrateKind::Row),
+        (45.0, SubstrateKind::Floor),
+        (70.0, SubstrateKind::Row),
+        (90.0, SubstrateKind::Row),
+    ] {
+        let mut s = small(Method::Cd, tc, 40, 2);
+        s.substrate.kind = sub;
+        let out = run(&s, &mut ()).unwrap();
+        assert_eq!(out.bed.n_deposited(), 40);
+        assert_final_state(&format!("cd θc={tc} {sub:?}"), &out, &s);
+    }
+    let s = small(Method::CaRelax, 40.0, 80, 3);
+    let out = run(&s, &mut ()).unwrap();
+    assert_final_state("ca-relax θc=40", &out, &s);
+    let r = out.relax.as_ref().unwrap();
+    assert!(r.max_displacement_d >= r.mean_displacement_d && r.mean_displacement_d >= 0.0);
+}
+
+/// Records the height and vertical velocity of one disk, the total energy,
+/// the work the normal impulses did pushing overlaps apart, and the largest
+/// overlap of each step.
+struct Trace {
+    body: usize,
+    y: Vec<f64>,
+    vy: Vec<f64>,
+    energy: Vec<f64>,
+    push_work: Vec<f64>,
+    power_bound: Vec<f64>,
+    overlap: Vec<f64>,
+    tol_v: f64,
+    g: f64,
+    m: f64,
+    dt: f64,
+}
+
+impl Observer for Trace {
+    fn wants_cd_contacts(&self) -> bool {
+        true
+    }
+    fn cd_step(&mut self, v: &CdStepView) {
+        self.y.push(v.bed.pos[self.body].y);
+        self.vy.push(v.velocities[self.body].y);
+        let pe: f64 = (v.bed.n_fixed..v.bed.len())
+            .map(|i| self.m * self.g * v.bed.pos[i].y)
+            .sum();
+        self.energy.push(pe + v.kinetic_energy);
+        // Power of the contact impulses on the step's final velocities,
+        // Σ Rn·un + Rt·ut + M·ωr. For implicit Euler, ΔE = Σ R·U − ½|Δv|²_M
+        // (minus what the velocity barrier removes): the energy can rise by
+        // no more than this. Converged laws make every term but Rn·un zero or
+        // negative, and Rn·un > 0 only where the gap term opens an overlap.
+        let bed = v.bed;
+        self.push_work.push(
+            v.contacts
+                .iter()
+                .map(|c| {
+                    let a = c.a;
+                    let (vb, wb, rb) = match c.b {
+                        granrec::bed::Other::Body(j) => {
+                            (v.velocities[j], v.omegas[j], bed.radius[j])
+                        }
+                        granrec::bed::Other::Floor => (DVec2::ZERO, 0.0, 0.0),
+                    };
+                    let t = DVec2::new(c.normal.y, -c.normal.x);
+                    let dv = v.velocities[a] - vb;
+                    let un = dv.dot(c.normal);
+                    let ut = dv.dot(t) + bed.radius[a] * v.omegas[a] + rb * wb;
+                    let wr = v.omegas[a] - wb;
+                    c.rn * un + c.rt * ut + c.m * wr
+                })
+                .sum(),
+        );
+        self.overlap
+            .push(v.contacts.iter().map(|c| -c.gap).fold(0.0, f64::max));
+        // What the power may be: the push-out of overlaps, Rn·(−g)/dt, plus
+        // the laws' residual at the solver tolerance, |R|·tol·g·dt (ten times,
+        // for the slow Gauss–Seidel tail).
+        let r = bed.max_radius;
+        self.power_bound.push(
+            v.contacts
+                .iter()
+                .map(|c| {
+                    c.rn * (-c.gap).max(0.0) / self.dt
+                        + 10.0 * self.tol_v * (c.rn.abs() + c.rt.abs() + c.m.abs() / r)
+                })
+                .sum(),
+        );
+    }
+}
+
+fn trace_for(s: &Scene, body: usize) -> Trace {
+    let m = s.disks.density * std::f64::consts::PI * s.radius().powi(2);
+    Trace {
+        body,
+        y: vec![],
+        vy: vec![],
+        energy: vec![],
+        push_work: vec![],
+        power_bound: vec![],
+        overlap: vec![],
+        tol_v: s.cd.tolerance * s.cd.gravity * s.cd.dt,
+        g: s.cd.gravity,
+        m,
+        dt: s.cd.dt,
+    }
+}
+
+#[test]
+fn a_dropped_disk_does_not_bounce() {
+    // Zero restitution: once the disk touches the floor (or a fixed disk) its
+    // vertical velocity is never positive beyond the solver tolerance
+    // (tol·g·dt = 3e-6 m/s, against an impact at vmax = 0.3 m/s) and it never
+    // rises.
+    for on_disk in [false, true] {
+        let mut s = small(Method::Cd, 90.0, 1, 0);
+        s.substrate.kind = SubstrateKind::Floor;
+        let (d, r) = (s.diameter(), s.radius());
+        let mut bed = Bed::new(&s);
+        let rest_y = if on_disk {
+            bed.push(DVec2::new(5.0 * d, 2.0 * d), r);
+            bed.n_fixed = 1;
+            3.0 * d
+        } else {
+            r
+        };
+        bed.push(DVec2::new(5.0 * d, rest_y + 3.0 * d), r);
+        let body = bed.len() - 1;
+        let mut solver = Solver::new(&s, &bed);
+        let mut stats = CdStats::default();
+        let mut t = trace_for(&s, body);
+        settle(&mut solver, &mut bed, &mut stats, -1.0, 0.6, &mut t).unwrap();
+        let hit =
+            t.y.iter()
+                .position(|&y| y <= rest_y + 1e-6 * d)
+                .expect("the disk lands");
+        for k in hit..t.y.len() {
+            assert!(t.vy[k] <= t.tol_v, "bounced: vy = {} at step {k}", t.vy[k]);
+            assert!(t.y[k] <= rest_y + 1e-6 * d, "rose to {} d", t.y[k] / d);
+        }
+        assert!((t.y.last().unwrap() - rest_y).abs() < 1e-4 * d);
+    }
+}
+
+#[test]
+fn settling_never_creates_energy() {
+    // A CA packing relaxed by CD (θc = 30°): with zero restitution, rolling
+    // friction and no sliding every contact law dissipates. Energy balance of
+    // the scheme: between two steps the energy rises by at most the power of
+    // the contact impulses on the new velocities (plus rounding), and that
+    // power is small: only overlaps left by an unconverged step are pushed
+    // apart (positive Rn·un), everything else dissipates.
+    for seed in [5, 6] {
+        let s = small(Method::CaRelax, 30.0, 80, seed);
+        let (mut bed, _) = granrec::deposition::deposit_ca(&s, &mut ()).unwrap();
+        let mut solver = Solver::new(&s, &bed);
+        let mut stats = CdStats::default();
+        let mut t = trace_for(&s, bed.len() - 1);
+        settle(
+            &mut solver,
+            &mut bed,
+            &mut stats,
+            s.release.rest_speed,
+            5.0,
+            &mut t,
+        )
+        .unwrap();
+        let round = 1e-12 * t.energy[0].abs();
+
+        for k in 1..t.energy.len() {
+            let rise = t.energy[k] - t.energy[k - 1];
+            assert!(
+                rise <= t.push_work[k] + round,
+                "seed {seed} step {k}: energy rose by {rise:e} J, contact power {:e} J",
+                t.push_work[k]
+            );
+            // And the contact power is no more than the push-out of overlaps
+            // and the tolerance-level residual of the laws.
+            assert!(
+                t.push_work[k] <= t.power_bound[k] + round,
+                "seed {seed} step {k}: contact power {:e} J above {:e}",
+                t.push_work[k],
+                t.power_bound[k]
+            );
+        }
+        let worst = t.overlap.iter().cloned().fold(0.0, f64::max) / s.diameter();
+        assert!(worst < 1e-2, "seed {seed}: overlap reached {worst} d");
+        assert!(
+            t.energy.last().unwrap() < &t.energy[0],
+            "relaxation must lose energy overall"
+        );
+    }
+}
+
+#[test]
+fn cd_is_denser_than_ca_with_the_largest_gap_at_intermediate_angles() {
+    // Paper §III A, Fig. 6: ρ(CD) > ρ(CA) for θc = 30°–70°, the largest gap
+    // near 50° (0.45 → 0.60), small below 20°; CA relaxed by CD lies between.
+    // Beds of 150 disks 16 d wide, the same three release sequences for all
+    // methods (paired), so the comparison is not drowned in seed noise.
+    let angles = [10.0, 30.0, 50.0, 70.0, 85.0];
+    let mut rows = Vec::new();
+    for &tc in &angles {
+        let (mut ca, mut rx, mut cd) = (0.0, 0.0, 0.0);
+        for seed in 0..3 {
+            for method in [Method::Ca, Method::CaRelax, Method::Cd] {
+                let mut s = small(method, tc, 150, seed);
+                s.box_.width_d = 16.0;
+                let out = run(&s, &mut ()).unwrap();
+                if method != Method::Ca {
+                    assert_final_state(&format!("{method:?} θc={tc} seed {seed}"), &out, &s);
+                }
+                let rho = out.metrics.rho.unwrap() / 3.0;
+                match method {
+                    Method::Ca => ca += rho,
+                    Method::CaRelax => rx += rho,
+                    Method::Cd => cd += rho,
+                }
+            }
+        }
+        rows.push((tc, ca, rx, cd));
+    }
+    let gap = |i: usize| rows[i].3 - rows[i].1;
+    let table = format!("(θc, ρ CA, ρ CA-relax, ρ CD): {rows:?}");
+    for i in 1..=3 {
+        assert!(
+            gap(i) > 0.02,
+            "CD must be denser at θc = {}°: {table}",
+            angles[i]
+        );
+    }
+    assert!(gap(0) < 0.03, "small gap at 10°: {table}");
+    let (imax, _) = (0..angles.len())
+        .map(|i| (i, gap(i)))
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .unwrap();
+    assert!(
+        (2..=3).contains(&imax),
+        "largest gap at 50°–70°, found at {}°: {table}",
+        angles[imax]
+    );
+    assert!(
+        gap(2) > 0.08,
+        "the gap at 50° is the paper's large one (0.15): {table}"
+    );
+    assert!(
+        gap(4) < gap(2),
+        "the gap shrinks again towards 90°: {table}"
+    );
+    for &(tc, ca, rx, cd) in &rows {
+        assert!(
+            rx >= ca - 0.005 && rx <= cd + 0.01,
+            "CA-relax between CA and CD at {tc}°: {table}"
+        );
+    }
+}
