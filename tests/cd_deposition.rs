@@ -319,3 +319,19 @@ fn cd_is_denser_than_ca_with_the_largest_gap_at_intermediate_angles() {
         );
     }
 }
+
+#[test]
+fn cd_is_deterministic() {
+    let s = small(Method::Cd, 35.0, 20, 4);
+    let a = run(&s, &mut ()).unwrap();
+    let b = run(&s, &mut ()).unwrap();
+    assert!(
+        a.bed
+            .pos
+            .iter()
+            .zip(&b.bed.pos)
+            .all(|(p, q)| p.x.to_bits() == q.x.to_bits() && p.y.to_bits() == q.y.to_bits())
+    );
+    assert_eq!(a.metrics, b.metrics);
+    assert_eq!(a.cd.unwrap().sweeps, b.cd.unwrap().sweeps);
+}
