@@ -255,6 +255,13 @@ fn fall(bed: &Bed, from: DVec2, r: f64, exclude: &[Touch], tol: f64) -> Result<f
 /// Height at which a disk of radius `r` falling at `x` first touches the bed
 /// (the CA landing height); CD releases its disks a gap above it.
 pub fn landing_height(bed: &Bed, x: f64, r: f64) -> Result<f64> {
+    fall(bed, release_point(bed, x, r), r, &[], 1e-9 * r)
+}
+
+/// A point on the source line just above the local surface at `x`: the
+/// vertical fall is exact, so the release height changes nothing but the
+/// work of the search.
+fn release_point(bed: &Bed, x: f64, r: f64) -> DVec2 {
     let x = wrap_x(x, bed.width);
     let reach = r + bed.max_radius;
     let top = bed.grid.top_in(x - reach, x + reach);
@@ -263,7 +270,7 @@ pub fn landing_height(bed: &Bed, x: f64, r: f64) -> Result<f64> {
     } else {
         r + r
     };
-    fall(bed, DVec2::new(x, y0), r, &[], 1e-9 * r)
+    DVec2::new(x, y0)
 }
 
 /// Statistics of one deposited disk.
@@ -284,19 +291,9 @@ pub fn deposit<O: Observer>(
     obs: &mut O,
 ) -> Result<(usize, DiskStats)> {
     let tol = params.contact_tol;
-    let x = wrap_x(x, bed.width);
-    // Release close above the local surface: the vertical fall is exact, so
-    // the release height changes nothing but the work of the search.
-    let reach = r + bed.max_radius;
-    let top = bed.grid.top_in(x - reach, x + reach);
-    let y0 = if top.is_finite() {
-        top + reach + r
-    } else {
-        r + r
-    };
-    let start = DVec2::new(x, y0);
+    let start = release_point(bed, x, r);
     obs.disk_released(particle, start);
-    let mut p = DVec2::new(x, fall(bed, start, r, &[], tol)?);
+    let mut p = DVec2::new(start.x, fall(bed, start, r, &[], tol)?);
     obs.disk_landed(particle, p);
 
     let mut t = Vec::with_capacity(8);

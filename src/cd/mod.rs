@@ -121,6 +121,22 @@ struct Contact {
     status: ContactStatus,
 }
 
+impl Contact {
+    fn view(&self, point: DVec2) -> CdContactView {
+        CdContactView {
+            a: self.a as usize,
+            b: self.b,
+            point,
+            normal: self.n,
+            gap: self.gap,
+            rn: self.r[0],
+            rt: self.r[1],
+            m: self.r[2],
+            status: self.status,
+        }
+    }
+}
+
 /// Per-step solver report.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct StepStats {
@@ -626,22 +642,11 @@ impl Solver {
     }
 
     /// Sweep views carry impulses and statuses only (positions are those of
-    /// the step's start).
+    /// the step's start, so no contact point).
     fn build_views_from_contacts(&mut self) {
         self.views.clear();
-        for c in &self.contacts {
-            self.views.push(CdContactView {
-                a: c.a as usize,
-                b: c.b,
-                point: DVec2::ZERO,
-                normal: c.n,
-                gap: c.gap,
-                rn: c.r[0],
-                rt: c.r[1],
-                m: c.r[2],
-                status: c.status,
-            });
-        }
+        self.views
+            .extend(self.contacts.iter().map(|c| c.view(DVec2::ZERO)));
     }
 
     fn build_views(&mut self, bed: &Bed, wanted: bool) {
@@ -649,21 +654,10 @@ impl Solver {
         if !wanted {
             return;
         }
-        for c in &self.contacts {
-            let a = c.a as usize;
-            let p = bed.pos[a] - c.n * (c.ra + 0.5 * c.gap);
-            self.views.push(CdContactView {
-                a,
-                b: c.b,
-                point: DVec2::new(crate::geometry::wrap_x(p.x, bed.width), p.y),
-                normal: c.n,
-                gap: c.gap,
-                rn: c.r[0],
-                rt: c.r[1],
-                m: c.r[2],
-                status: c.status,
-            });
-        }
+        self.views.extend(self.contacts.iter().map(|c| {
+            let p = bed.pos[c.a as usize] - c.n * (c.ra + 0.5 * c.gap);
+            c.view(DVec2::new(crate::geometry::wrap_x(p.x, bed.width), p.y))
+        }));
     }
 
     /// The contacts of the last step as views (built when `wants_cd_contacts`).
