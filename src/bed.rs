@@ -180,12 +180,6 @@ impl Bed {
         }
     }
 
-    /// Minimum-image vector from body `b` to body `a`.
-    pub fn delta(&self, a: usize, b: usize) -> DVec2 {
-        let d = self.pos[a] - self.pos[b];
-        DVec2::new(min_image(d.x, self.width), d.y)
-    }
-
     /// Distance body `i` moved between `self` and `other` (minimum image).
     pub fn delta_to(&self, other: &Bed, i: usize) -> f64 {
         let d = other.pos[i] - self.pos[i];

@@ -58,8 +58,3 @@ impl Sink {
         }
     }
 }
-
-/// Writes `bytes` to `path` atomically.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    Sink::create(path)?.commit(bytes)
-}

@@ -584,10 +584,3 @@ impl Observer for Recorder {
             .is_some_and(|f| f.load(Ordering::Relaxed))
     }
 }
-
-impl Recorder {
-    /// Steps logged so far (CA relaxation steps and CD time steps).
-    pub fn steps(&self) -> u64 {
-        self.step
-    }
-}
