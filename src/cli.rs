@@ -13,10 +13,119 @@ use std::path::PathBuf;
 /// Random deposition of disks, critical-angle and contact dynamics
 /// (Bratberg, Radjai & Hansen, PRE 66, 031303, 2002).
 #[derive(Parser, Debug)]
-#[command(name = "granrec", version, about, long_about = None)]
+#[command(name = "granrec", version, about, long_about = None, args_conflicts_with_subcommands = true)]
 pub struct Cli {
+    #[command(subcommand)]
+    pub command: Option<Command>,
     #[command(flatten)]
     pub run: RunArgs,
+}
+
+#[derive(clap::Subcommand, Debug)]
+pub enum Command {
+    /// Run methods × critical angles × seeds in parallel into a results file.
+    Sweep(SweepArgs),
+    /// Combine shard results files into one canonical results file.
+    Merge(MergeArgs),
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct SweepArgs {
+    /// Base scene (TOML); method, θc and seed are set by the sweep.
+    #[arg(long, value_name = "FILE")]
+    pub scene: Option<PathBuf>,
+    /// Methods, comma-separated: ca, cd, ca-relax.
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "ca")]
+    pub methods: Vec<Method>,
+    /// Critical angles in degrees: `0,10,20` or an inclusive range `0:90:1`.
+    #[arg(
+        long = "theta-c",
+        value_name = "LIST|START:STOP:STEP",
+        default_value = "0:90:10"
+    )]
+    pub theta_c: String,
+    /// Seeds: `N` (0..N) or a half-open range `A..B`.
+    #[arg(long, value_name = "N|A..B", default_value = "10")]
+    pub seeds: String,
+    /// Number of disks per run.
+    #[arg(long, value_name = "N", allow_negative_numbers = true)]
+    pub particles: Option<i64>,
+    /// Box width in diameters.
+    #[arg(long, value_name = "D", allow_negative_numbers = true)]
+    pub width: Option<f64>,
+    /// Substrate.
+    #[arg(long, value_enum)]
+    pub substrate: Option<SubstrateKind>,
+    /// Results file (JSON lines); an existing one is resumed.
+    #[arg(long, value_name = "FILE")]
+    pub out: PathBuf,
+    /// Run only the runs with index ≡ i (mod n): `i/n`.
+    #[arg(long, value_name = "i/n")]
+    pub shard: Option<String>,
+    /// Worker threads (default: every core).
+    #[arg(long, value_name = "N")]
+    pub jobs: Option<usize>,
+    /// No progress bar.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct MergeArgs {
+    /// The merged results file.
+    #[arg(long, value_name = "FILE")]
+    pub out: PathBuf,
+    /// Shard results files.
+    #[arg(required = true, value_name = "FILE")]
+    pub inputs: Vec<PathBuf>,
+}
+
+impl SweepArgs {
+    pub fn jobs(&self) -> Result<Vec<crate::sweep::Job>> {
+        let mut base = match &self.scene {
+            Some(p) => Scene::from_file(p)?,
+            None => Scene::default(),
+        };
+        if let Some(n) = self.particles {
+            base.disks.count = n;
+        }
+        if let Some(w) = self.width {
+            base.box_.width_d = w;
+        }
+        if let Some(k) = self.substrate {
+            base.substrate.kind = k;
+        }
+        base.validate()?;
+        let angles = crate::sweep::parse_angles(&self.theta_c)?;
+        let seeds = crate::sweep::parse_seeds(&self.seeds)?;
+        let mut jobs = crate::sweep::jobs(&base, &self.methods, &angles, &seeds)?;
+        if let Some(spec) = &self.shard {
+            let (i, n) = crate::sweep::parse_shard(spec)?;
+            jobs.retain(|j| j.index % n == i);
+        }
+        Ok(jobs)
+    }
+}
+
+fn run_sweep(a: &SweepArgs) -> Result<()> {
+    let jobs = a.jobs()?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(a.jobs.unwrap_or(0))
+        .build()?;
+    let report = pool.install(|| crate::sweep::run_sweep(&jobs, &a.out, !a.quiet, None))?;
+    eprintln!(
+        "granrec sweep: {} runs, {} already in {}, {} run now{}",
+        report.total,
+        report.skipped,
+        a.out.display(),
+        report.ran,
+        if report.canonical {
+            "; file complete and in canonical order"
+        } else {
+            ""
+        }
+    );
+    Ok(())
 }
 
 /// One run: a scene file and/or flags (flags override the file).
@@ -163,5 +272,13 @@ fn run_recorded(args: &RunArgs, scene: &Scene) -> Result<deposition::RunOutput> 
 
 /// Parses the command line and runs it.
 pub fn main_with(cli: Cli) -> Result<()> {
-    run_one(&cli.run)
+    match &cli.command {
+        None => run_one(&cli.run),
+        Some(Command::Sweep(a)) => run_sweep(a),
+        Some(Command::Merge(a)) => {
+            let n = crate::sweep::merge(&a.inputs, &a.out)?;
+            eprintln!("granrec merge: {n} runs into {}", a.out.display());
+            Ok(())
+        }
+    }
 }

@@ -25,3 +25,4 @@ pub mod record;
 pub mod release;
 pub mod report;
 pub mod scene;
+pub mod sweep;

@@ -50,6 +50,15 @@ impl Sink {
             Sink::File { dest, mut tmp } => {
                 tmp.write_all(bytes)
                     .with_context(|| format!("writing {}", dest.display()))?;
+                // Temporary files are private (0600); an output is an
+                // ordinary file.
+                #[cfg(unix)]
+                {
+                    use std::os::unix::fs::PermissionsExt;
+                    tmp.as_file()
+                        .set_permissions(std::fs::Permissions::from_mode(0o644))
+                        .ok();
+                }
                 tmp.as_file().sync_all().ok();
                 tmp.persist(&dest)
                     .with_context(|| format!("cannot write output file {}", dest.display()))?;
