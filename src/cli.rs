@@ -27,6 +27,18 @@ pub enum Command {
     Sweep(SweepArgs),
     /// Combine shard results files into one canonical results file.
     Merge(MergeArgs),
+    /// The paper's figures (PNG and CSV) from a results file.
+    Figures(FiguresArgs),
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct FiguresArgs {
+    /// Results file written by `granrec sweep`.
+    #[arg(value_name = "RESULTS")]
+    pub results: PathBuf,
+    /// Output directory.
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
 }
 
 #[derive(Args, Debug, Clone)]
@@ -275,6 +287,20 @@ pub fn main_with(cli: Cli) -> Result<()> {
     match &cli.command {
         None => run_one(&cli.run),
         Some(Command::Sweep(a)) => run_sweep(a),
+        Some(Command::Figures(a)) => {
+            anyhow::ensure!(
+                a.results.exists(),
+                "no such results file {}",
+                a.results.display()
+            );
+            let files = crate::figures::write_all(&a.results, &a.out)?;
+            eprintln!(
+                "granrec figures: {} files in {}",
+                files.len(),
+                a.out.display()
+            );
+            Ok(())
+        }
         Some(Command::Merge(a)) => {
             let n = crate::sweep::merge(&a.inputs, &a.out)?;
             eprintln!("granrec merge: {n} runs into {}", a.out.display());

@@ -15,6 +15,7 @@ pub mod ca;
 pub mod cd;
 pub mod cli;
 pub mod deposition;
+pub mod figures;
 pub mod geometry;
 pub mod grid;
 pub mod metrics;

@@ -180,3 +180,90 @@ fn bad_sweep_arguments_fail_with_one_line() {
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("no such file"));
 }
+
+#[test]
+fn figures_of_a_small_sweep_writes_every_png_and_csv() {
+    let d = dir("figures");
+    let res = d.join("res.jsonl");
+    let o = bin()
+        .args([
+            "sweep",
+            "--methods",
+            "ca,cd",
+            "--theta-c",
+            "0,45,90",
+            "--seeds",
+            "2",
+            "--particles",
+            "40",
+            "--width",
+            "8",
+            "-q",
+        ])
+        .args(["--out", res.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let figs = d.join("figs");
+    let o = bin()
+        .args([
+            "figures",
+            res.to_str().unwrap(),
+            "--out",
+            figs.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let names = [
+        "fig02_rho_theta_ca",
+        "fig06_rho_theta",
+        "fig07_z_theta",
+        "fig08_a_theta",
+        "fig09_p_theta_polar",
+        "fig10_theta1_theta",
+        "fig11_z_rho",
+        "fig12_a_rho",
+        "fig13_theta1_rho",
+        "fig14_pq_rho",
+        "fig15_connectivity_rho5",
+        "fig15_connectivity_rho7",
+        "fig15_connectivity_rho8",
+    ];
+    for n in names {
+        let png = std::fs::read(figs.join(format!("{n}.png")))
+            .unwrap_or_else(|_| panic!("{n}.png missing"));
+        assert!(
+            png.len() > 1000 && png.starts_with(b"\x89PNG"),
+            "{n}.png is not a PNG"
+        );
+        let csv = std::fs::read_to_string(figs.join(format!("{n}.csv")))
+            .unwrap_or_else(|_| panic!("{n}.csv missing"));
+        assert!(csv.lines().count() >= 2, "{n}.csv has no data");
+    }
+    // Both methods appear in the comparison figure's data.
+    let f6 = std::fs::read_to_string(figs.join("fig06_rho_theta.csv")).unwrap();
+    assert!(f6.lines().any(|l| l.starts_with("ca,")) && f6.lines().any(|l| l.starts_with("cd,")));
+    let regimes: Value =
+        serde_json::from_str(&std::fs::read_to_string(figs.join("regimes.json")).unwrap()).unwrap();
+    assert!(regimes.get("chaining_to_branching").is_some());
+    // A missing results file is one line and no output.
+    let o = bin()
+        .args([
+            "figures",
+            d.join("none.jsonl").to_str().unwrap(),
+            "--out",
+            d.join("x").to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert_eq!(
+        String::from_utf8_lossy(&o.stderr)
+            .trim_end()
+            .lines()
+            .count(),
+        1
+    );
+    assert!(!d.join("x").exists());
+}

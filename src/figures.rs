@@ -1,0 +1,587 @@
+//! The paper's figures from a results file: PNG (plotters) and CSV for
+//! Figs. 2 and 6–15, means over seeds with standard errors as error bars.
+//!
+//! Curves against θc group the runs by (method, θc). Curves against ρ use
+//! the same groups, one point per group at its mean ρ. The packing regimes
+//! are read off the data: along ρ (all methods pooled, groups sorted by ρ)
+//! the boundaries are where the largest connectivity `P_q` changes from
+//! q = 2 to 3 and from 3 to 4 (paper §IV: 0.6 and 0.7), and where z
+//! reaches 4 (paper: ρ ≈ 0.8).
+
+use anyhow::{Context, Result, bail};
+use plotters::prelude::*;
+use serde_json::Value;
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// Mean and standard error of the mean.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Stat {
+    pub mean: f64,
+    pub sem: f64,
+    pub n: usize,
+}
+
+fn stat(v: &[f64]) -> Stat {
+    let n = v.len();
+    if n == 0 {
+        return Stat {
+            mean: f64::NAN,
+            sem: f64::NAN,
+            n,
+        };
+    }
+    let mean = v.iter().sum::<f64>() / n as f64;
+    let var = if n > 1 {
+        v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64
+    } else {
+        0.0
+    };
+    Stat {
+        mean,
+        sem: (var / n as f64).sqrt(),
+        n,
+    }
+}
+
+/// The runs of one method at one critical angle.
+#[derive(Clone, Debug, Default)]
+pub struct Group {
+    pub method: String,
+    pub theta_c: f64,
+    pub rho: Stat,
+    pub z: Stat,
+    pub a: Stat,
+    pub theta1: Stat,
+    pub p_q: [Stat; 7],
+    pub p_theta: Option<Vec<f64>>,
+}
+
+/// Groups the records of a results file by (method, θc).
+pub fn groups(path: &Path) -> Result<Vec<Group>> {
+    let (records, _) = crate::sweep::read_results(path)?;
+    if records.is_empty() {
+        bail!("no complete run in {}", path.display());
+    }
+    let mut by: BTreeMap<(String, i64), Vec<&Value>> = BTreeMap::new();
+    for v in records.values() {
+        let m = v["method"].as_str().unwrap_or("?").to_string();
+        let t = v["theta_c_deg"]
+            .as_f64()
+            .context("a record without theta_c_deg")?;
+        by.entry((m, (t * 1e6).round() as i64)).or_default().push(v);
+    }
+    let mut out = Vec::new();
+    for ((method, t), runs) in by {
+        let col = |k: &str| -> Vec<f64> { runs.iter().filter_map(|v| v[k].as_f64()).collect() };
+        let mut p_q = [Stat::default(); 7];
+        for (q, s) in p_q.iter_mut().enumerate() {
+            *s = stat(
+                &runs
+                    .iter()
+                    .filter_map(|v| v["p_q"][q].as_f64())
+                    .collect::<Vec<_>>(),
+            );
+        }
+        let p_theta = runs.iter().find_map(|v| {
+            v.get("p_theta")?
+                .as_array()
+                .map(|a| a.iter().filter_map(Value::as_f64).collect::<Vec<f64>>())
+        });
+        out.push(Group {
+            method,
+            theta_c: t as f64 / 1e6,
+            rho: stat(&col("rho")),
+            z: stat(&col("z")),
+            a: stat(&col("anisotropy")),
+            theta1: stat(&col("theta1_deg")),
+            p_q,
+            p_theta,
+        });
+    }
+    Ok(out)
+}
+
+/// Regime boundaries found from the data.
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct Regimes {
+    /// ρ where the largest P_q passes from q = 2 to q = 3 (chaining → branching).
+    pub chaining_to_branching: Option<f64>,
+    /// ρ where it passes from q = 3 to q = 4 (branching → piling).
+    pub branching_to_piling: Option<f64>,
+    /// ρ where z reaches 4 (piling → ordered).
+    pub z_reaches_4: Option<f64>,
+}
+
+fn argmax_q(g: &Group) -> usize {
+    (0..7)
+        .max_by(|&a, &b| g.p_q[a].mean.total_cmp(&g.p_q[b].mean))
+        .unwrap_or(0)
+}
+
+/// Reads the regime boundaries off the groups (midpoints between the last
+/// group of one regime and the first of the next, along ρ).
+pub fn regimes(groups: &[Group]) -> Regimes {
+    let mut g: Vec<&Group> = groups.iter().filter(|g| g.rho.mean.is_finite()).collect();
+    g.sort_by(|a, b| a.rho.mean.total_cmp(&b.rho.mean));
+    let cross = |pred: &dyn Fn(&Group) -> bool| -> Option<f64> {
+        g.windows(2)
+            .find(|w| !pred(w[0]) && pred(w[1]))
+            .map(|w| 0.5 * (w[0].rho.mean + w[1].rho.mean))
+    };
+    Regimes {
+        chaining_to_branching: cross(&|x| argmax_q(x) >= 3),
+        branching_to_piling: cross(&|x| argmax_q(x) >= 4),
+        z_reaches_4: cross(&|x| x.z.mean >= 4.0),
+    }
+}
+
+const COLORS: [RGBColor; 6] = [
+    RGBColor(200, 60, 40),
+    RGBColor(40, 90, 200),
+    RGBColor(40, 150, 70),
+    RGBColor(150, 60, 170),
+    RGBColor(220, 140, 20),
+    RGBColor(60, 60, 60),
+];
+
+fn register_font() {
+    // A font embedded in the binary: figures need no system fonts.
+    let _ =
+        plotters::style::register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular());
+}
+
+type Series = (String, Vec<(f64, Stat)>);
+
+/// One line chart with error bars: series of (x, y ± sem).
+fn chart(
+    path: &Path,
+    title: &str,
+    xlabel: &str,
+    ylabel: &str,
+    series: &[Series],
+    vlines: &[(f64, &str)],
+) -> Result<()> {
+    let pts: Vec<(f64, f64)> = series
+        .iter()
+        .flat_map(|(_, s)| s.iter().map(|(x, y)| (*x, y.mean)))
+        .filter(|p| p.1.is_finite())
+        .collect();
+    if pts.is_empty() {
+        bail!("{title}: no data");
+    }
+    let (x0, x1) = pts.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, p| {
+        (a.0.min(p.0), a.1.max(p.0))
+    });
+    let (y0, y1) = pts.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, p| {
+        (a.0.min(p.1), a.1.max(p.1))
+    });
+    let (dx, dy) = ((x1 - x0).max(1e-6) * 0.05, (y1 - y0).max(1e-6) * 0.1);
+    let root = BitMapBackend::new(path, (720, 480)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let mut c = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 20))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(56)
+        .build_cartesian_2d((x0 - dx)..(x1 + dx), (y0 - dy)..(y1 + dy))?;
+    c.configure_mesh()
+        .x_desc(xlabel)
+        .y_desc(ylabel)
+        .label_style(("sans-serif", 14))
+        .draw()?;
+    for &(x, label) in vlines {
+        c.draw_series(LineSeries::new(
+            [(x, y0 - dy), (x, y1 + dy)],
+            BLACK.mix(0.35),
+        ))?
+        .label(label.to_string());
+    }
+    for (k, (name, s)) in series.iter().enumerate() {
+        let col = COLORS[k % COLORS.len()];
+        let line: Vec<(f64, f64)> = s
+            .iter()
+            .map(|(x, y)| (*x, y.mean))
+            .filter(|p| p.1.is_finite())
+            .collect();
+        c.draw_series(LineSeries::new(line.clone(), col.stroke_width(2)))?
+            .label(name.clone())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], col.stroke_width(2)));
+        c.draw_series(line.iter().map(|&p| Circle::new(p, 3, col.filled())))?;
+        c.draw_series(
+            s.iter()
+                .filter(|(_, y)| y.sem.is_finite() && y.sem > 0.0)
+                .map(|(x, y)| {
+                    PathElement::new(
+                        vec![(*x, y.mean - y.sem), (*x, y.mean + y.sem)],
+                        col.stroke_width(1),
+                    )
+                }),
+        )?;
+    }
+    c.configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 14))
+        .draw()?;
+    root.present()
+        .with_context(|| format!("writing {}", path.display()))?;
+    Ok(())
+}
+
+fn csv(path: &Path, header: &str, rows: &[String]) -> Result<()> {
+    let mut s = String::from(header);
+    s.push('\n');
+    for r in rows {
+        s += r;
+        s.push('\n');
+    }
+    crate::output::Sink::create(path)?.commit(s.as_bytes())
+}
+
+/// The polar diagram of p(θ) (Fig. 9): the folded histogram drawn on the
+/// upper half and mirrored (a normal and its opposite are one direction).
+fn polar(path: &Path, title: &str, series: &[(String, Vec<f64>)]) -> Result<()> {
+    let rmax = series
+        .iter()
+        .flat_map(|(_, h)| h.iter().cloned())
+        .fold(0.0, f64::max)
+        .max(1e-9)
+        * 1.1;
+    let root = BitMapBackend::new(path, (560, 560)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let mut c = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 20))
+        .margin(12)
+        .build_cartesian_2d(-rmax..rmax, -rmax..rmax)?;
+    for k in 1..=4 {
+        let r = rmax * k as f64 / 4.0;
+        c.draw_series(LineSeries::new(
+            (0..=120).map(|i| {
+                let t = i as f64 / 120.0 * std::f64::consts::TAU;
+                (r * t.sin(), r * t.cos())
+            }),
+            BLACK.mix(0.15),
+        ))?;
+    }
+    let bin = std::f64::consts::PI / series.first().map_or(36, |s| s.1.len()) as f64;
+    for (k, (name, h)) in series.iter().enumerate() {
+        let col = COLORS[k % COLORS.len()];
+        let mut pts = Vec::new();
+        for half in [0.0, std::f64::consts::PI] {
+            for (i, &p) in h.iter().enumerate() {
+                let t = -std::f64::consts::FRAC_PI_2 + (i as f64 + 0.5) * bin + half;
+                pts.push((p * t.sin(), p * t.cos()));
+            }
+        }
+        if let Some(&first) = pts.first() {
+            pts.push(first);
+        }
+        c.draw_series(LineSeries::new(pts, col.stroke_width(2)))?
+            .label(name.clone())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], col.stroke_width(2)));
+    }
+    c.configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 14))
+        .draw()?;
+    root.present()?;
+    Ok(())
+}
+
+/// Writes every figure and its CSV into `out`; returns the files written.
+pub fn write_all(results: &Path, out: &Path) -> Result<Vec<String>> {
+    register_font();
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    let gs = groups(results)?;
+    let methods: Vec<String> = {
+        let mut m: Vec<String> = gs.iter().map(|g| g.method.clone()).collect();
+        m.dedup();
+        m.sort();
+        m.dedup();
+        m
+    };
+    let mut written = Vec::new();
+    let by_theta = |f: &dyn Fn(&Group) -> Stat| -> Vec<Series> {
+        methods
+            .iter()
+            .map(|m| {
+                (
+                    m.to_uppercase(),
+                    gs.iter()
+                        .filter(|g| &g.method == m)
+                        .map(|g| (g.theta_c, f(g)))
+                        .collect(),
+                )
+            })
+            .collect()
+    };
+    let by_rho = |f: &dyn Fn(&Group) -> Stat| -> Vec<Series> {
+        methods
+            .iter()
+            .map(|m| {
+                let mut v: Vec<(f64, Stat)> = gs
+                    .iter()
+                    .filter(|g| &g.method == m && g.rho.mean.is_finite())
+                    .map(|g| (g.rho.mean, f(g)))
+                    .collect();
+                v.sort_by(|a, b| a.0.total_cmp(&b.0));
+                (m.to_uppercase(), v)
+            })
+            .collect()
+    };
+    let regimes = regimes(&gs);
+    let vlines: Vec<(f64, &str)> = [
+        (regimes.chaining_to_branching, "P2→P3 largest"),
+        (regimes.branching_to_piling, "P3→P4 largest"),
+        (regimes.z_reaches_4, "z = 4"),
+    ]
+    .into_iter()
+    .filter_map(|(x, l)| x.map(|x| (x, l)))
+    .collect();
+    let mut emit = |name: &str,
+                    title: &str,
+                    xl: &str,
+                    yl: &str,
+                    series: Vec<Series>,
+                    v: &[(f64, &str)]|
+     -> Result<()> {
+        let png = out.join(format!("{name}.png"));
+        chart(&png, title, xl, yl, &series, v)?;
+        let mut rows = Vec::new();
+        for (s, pts) in &series {
+            for (x, y) in pts {
+                rows.push(format!(
+                    "{},{x},{},{},{}",
+                    s.to_lowercase(),
+                    y.mean,
+                    y.sem,
+                    y.n
+                ));
+            }
+        }
+        csv(
+            &out.join(format!("{name}.csv")),
+            &format!(
+                "method,{},mean,sem,runs",
+                xl.split(' ').next().unwrap_or("x")
+            ),
+            &rows,
+        )?;
+        written.push(format!("{name}.png"));
+        written.push(format!("{name}.csv"));
+        Ok(())
+    };
+    let ca_only: Vec<Series> = by_theta(&|g| g.rho)
+        .into_iter()
+        .filter(|s| s.0 == "CA")
+        .collect();
+    if !ca_only.is_empty() {
+        emit(
+            "fig02_rho_theta_ca",
+            "Fig. 2: solid fraction, CA",
+            "theta_c (deg)",
+            "rho",
+            ca_only,
+            &[],
+        )?;
+    }
+    emit(
+        "fig06_rho_theta",
+        "Fig. 6: solid fraction",
+        "theta_c (deg)",
+        "rho",
+        by_theta(&|g| g.rho),
+        &[],
+    )?;
+    emit(
+        "fig07_z_theta",
+        "Fig. 7: coordination",
+        "theta_c (deg)",
+        "z",
+        by_theta(&|g| g.z),
+        &[],
+    )?;
+    emit(
+        "fig08_a_theta",
+        "Fig. 8: anisotropy",
+        "theta_c (deg)",
+        "a",
+        by_theta(&|g| g.a),
+        &[],
+    )?;
+    emit(
+        "fig10_theta1_theta",
+        "Fig. 10: major direction on [0, 90]",
+        "theta_c (deg)",
+        "theta1 (deg)",
+        by_theta(&|g| g.theta1),
+        &[],
+    )?;
+    emit(
+        "fig11_z_rho",
+        "Fig. 11: coordination against solid fraction",
+        "rho",
+        "z",
+        by_rho(&|g| g.z),
+        &vlines,
+    )?;
+    emit(
+        "fig12_a_rho",
+        "Fig. 12: anisotropy against solid fraction",
+        "rho",
+        "a",
+        by_rho(&|g| g.a),
+        &vlines,
+    )?;
+    emit(
+        "fig13_theta1_rho",
+        "Fig. 13: theta1 against solid fraction",
+        "rho",
+        "theta1 (deg)",
+        by_rho(&|g| g.theta1),
+        &vlines,
+    )?;
+    // Fig. 14: P_q(ρ), all methods pooled, one series per q.
+    let mut pooled: Vec<&Group> = gs.iter().filter(|g| g.rho.mean.is_finite()).collect();
+    pooled.sort_by(|a, b| a.rho.mean.total_cmp(&b.rho.mean));
+    let pq: Vec<Series> = (1..=6)
+        .map(|q| {
+            (
+                format!("P{q}"),
+                pooled.iter().map(|g| (g.rho.mean, g.p_q[q])).collect(),
+            )
+        })
+        .collect();
+    {
+        let png = out.join("fig14_pq_rho.png");
+        chart(
+            &png,
+            "Fig. 14: connectivity against solid fraction",
+            "rho",
+            "P_q",
+            &pq,
+            &vlines,
+        )?;
+        let rows: Vec<String> = pooled
+            .iter()
+            .map(|g| {
+                format!(
+                    "{},{},{}",
+                    g.method,
+                    g.rho.mean,
+                    (0..7)
+                        .map(|q| g.p_q[q].mean.to_string())
+                        .collect::<Vec<_>>()
+                        .join(",")
+                )
+            })
+            .collect();
+        csv(
+            &out.join("fig14_pq_rho.csv"),
+            "method,rho,p0,p1,p2,p3,p4,p5,p6",
+            &rows,
+        )?;
+        written.push("fig14_pq_rho.png".into());
+        written.push("fig14_pq_rho.csv".into());
+    }
+    // Fig. 15: connectivity diagrams at ρ = 0.5, 0.7, 0.8 (nearest group per method).
+    for target in [0.5, 0.7, 0.8] {
+        let picks: Vec<(String, &Group)> = methods
+            .iter()
+            .filter_map(|m| {
+                gs.iter()
+                    .filter(|g| &g.method == m && g.rho.mean.is_finite())
+                    .min_by(|a, b| {
+                        (a.rho.mean - target)
+                            .abs()
+                            .total_cmp(&(b.rho.mean - target).abs())
+                    })
+                    .map(|g| {
+                        (
+                            format!(
+                                "{} (θc = {}°, ρ = {:.3})",
+                                m.to_uppercase(),
+                                g.theta_c,
+                                g.rho.mean
+                            ),
+                            g,
+                        )
+                    })
+            })
+            .collect();
+        let series: Vec<Series> = picks
+            .iter()
+            .map(|(n, g)| (n.clone(), (0..7).map(|q| (q as f64, g.p_q[q])).collect()))
+            .collect();
+        let name = format!("fig15_connectivity_rho{}", (target * 10.0).round() as i64);
+        let png = out.join(format!("{name}.png"));
+        chart(
+            &png,
+            &format!("Fig. 15: P_q near rho = {target}"),
+            "q",
+            "P_q",
+            &series,
+            &[],
+        )?;
+        let rows: Vec<String> = picks
+            .iter()
+            .map(|(_, g)| {
+                format!(
+                    "{},{},{},{}",
+                    g.method,
+                    g.theta_c,
+                    g.rho.mean,
+                    (0..7)
+                        .map(|q| g.p_q[q].mean.to_string())
+                        .collect::<Vec<_>>()
+                        .join(",")
+                )
+            })
+            .collect();
+        csv(
+            &out.join(format!("{name}.csv")),
+            "method,theta_c,rho,p0,p1,p2,p3,p4,p5,p6",
+            &rows,
+        )?;
+        written.push(format!("{name}.png"));
+        written.push(format!("{name}.csv"));
+    }
+    // Fig. 9: p(θ) at θc = 0.
+    let polar_series: Vec<(String, Vec<f64>)> = gs
+        .iter()
+        .filter(|g| g.theta_c == 0.0)
+        .filter_map(|g| g.p_theta.clone().map(|h| (g.method.to_uppercase(), h)))
+        .collect();
+    if !polar_series.is_empty() {
+        polar(
+            &out.join("fig09_p_theta_polar.png"),
+            "Fig. 9: p(theta) at theta_c = 0",
+            &polar_series,
+        )?;
+        let mut rows = Vec::new();
+        for (m, h) in &polar_series {
+            for (i, p) in h.iter().enumerate() {
+                rows.push(format!(
+                    "{},{},{p}",
+                    m.to_lowercase(),
+                    -90.0 + 5.0 * (i as f64 + 0.5)
+                ));
+            }
+        }
+        csv(
+            &out.join("fig09_p_theta_polar.csv"),
+            "method,theta_deg,p_per_rad",
+            &rows,
+        )?;
+        written.push("fig09_p_theta_polar.png".into());
+        written.push("fig09_p_theta_polar.csv".into());
+    }
+    let mut s = String::new();
+    let _ = writeln!(s, "{}", serde_json::to_string_pretty(&regimes)?);
+    crate::output::Sink::create(&out.join("regimes.json"))?.commit(s.as_bytes())?;
+    written.push("regimes.json".into());
+    Ok(written)
+}
