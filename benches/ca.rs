@@ -37,5 +37,10 @@ fn ca_million(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, ca_1000, ca_million);
+criterion_group! {
+    name = benches;
+    // Criterion's own plots need a system font; the tables are what we report.
+    config = Criterion::default().without_plots();
+    targets = ca_1000, ca_million
+}
 criterion_main!(benches);

@@ -72,5 +72,10 @@ fn laws(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, laws);
+criterion_group! {
+    name = benches;
+    // Criterion's own plots need a system font; the tables are what we report.
+    config = Criterion::default().without_plots();
+    targets = laws
+}
 criterion_main!(benches);
