@@ -271,7 +271,7 @@ fn polar(path: &Path, title: &str, series: &[(String, Vec<f64>)]) -> Result<()> 
         let mut pts = Vec::new();
         for half in [0.0, std::f64::consts::PI] {
             for (i, &p) in h.iter().enumerate() {
-                let t = -std::f64::consts::FRAC_PI_2 + (i as f64 + 0.5) * bin + half;
+                let t = -std::f64::consts::FRAC_PI_2 + (i as f64 + 1.0) * bin + half;
                 pts.push((p * t.sin(), p * t.cos()));
             }
         }
@@ -567,7 +567,7 @@ pub fn write_all(results: &Path, out: &Path) -> Result<Vec<String>> {
                 rows.push(format!(
                     "{},{},{p}",
                     m.to_lowercase(),
-                    -90.0 + 5.0 * (i as f64 + 0.5)
+                    -85.0 + 5.0 * i as f64
                 ));
             }
         }

@@ -44,7 +44,8 @@ pub struct Metrics {
     pub theta1_deg: f64,
     /// Fraction of deposited disks with exactly q contacts, q = 0…6.
     pub p_q: [f64; 7],
-    /// Density of folded contact angles per radian, bins of 5° from −90°.
+    /// Density of folded contact angles per radian, 36 bins of 5° centred on
+    /// −85°, −80°, …, 90°.
     pub p_theta: Vec<f64>,
 }
 
@@ -149,8 +150,15 @@ pub fn measure(bed: &Bed, diameter: f64, tol: f64) -> Metrics {
         let t = contact_angle(c);
         full.add(t);
         half.add(t.abs());
-        let deg = t.to_degrees();
-        let k = (((deg + 90.0) / P_THETA_BIN_DEG).floor() as i64).clamp(0, P_THETA_BINS as i64 - 1);
+        // Bins centred on multiples of 5° (−85°, …, 90°), so the lattice
+        // directions ±30°, ±90° fall at bin centres, not on edges; the bin
+        // at 90° also takes (−90°, −87.5°], the same directions.
+        let mut deg = t.to_degrees();
+        if deg <= -90.0 + 0.5 * P_THETA_BIN_DEG {
+            deg += 180.0;
+        }
+        let k = (((deg + 90.0 - 0.5 * P_THETA_BIN_DEG) / P_THETA_BIN_DEG).floor() as i64)
+            .clamp(0, P_THETA_BINS as i64 - 1);
         hist[k as usize] += 1.0;
     }
     let bin = P_THETA_BIN_DEG.to_radians();

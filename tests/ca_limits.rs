@@ -24,6 +24,22 @@ fn steepest_descent_on_the_contiguous_row_builds_the_triangular_lattice() {
     let rho = out.metrics.rho.unwrap();
     assert!((rho - exact).abs() < 0.005, "ρ = {rho}, lattice {exact}");
     assert!(out.metrics.p_q[6] > 0.9, "P_6 = {}", out.metrics.p_q[6]);
+    // Contact directions: the three lattice directions −30°, 30°, 90° only,
+    // each a third of the contacts, each in the bin centred on it.
+    let bin = 5f64.to_radians();
+    let centre = |k: usize| -85.0 + 5.0 * k as f64;
+    for (k, &p) in out.metrics.p_theta.iter().enumerate() {
+        if [-30.0, 30.0, 90.0].contains(&centre(k)) {
+            assert!(
+                (p * bin - 1.0 / 3.0).abs() < 0.01,
+                "bin {}°: {}",
+                centre(k),
+                p * bin
+            );
+        } else {
+            assert_eq!(p, 0.0, "bin {}°", centre(k));
+        }
+    }
     // And every centre sits on a lattice site to 1e-9 d.
     let d = s.diameter();
     let h = 3f64.sqrt() / 2.0;
