@@ -39,6 +39,10 @@ pub struct FiguresArgs {
     /// Output directory.
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
+    /// Also save the curves against θc as Rerun plots to this .rrd file.
+    #[cfg(feature = "rerun")]
+    #[arg(long, value_name = "FILE.rrd")]
+    pub save: Option<PathBuf>,
 }
 
 #[derive(Args, Debug, Clone)]

@@ -291,6 +291,36 @@ fn polar(path: &Path, title: &str, series: &[(String, Vec<f64>)]) -> Result<()> 
     Ok(())
 }
 
+/// Logs the curves against θc as Rerun time series: one entity per
+/// (quantity, method), on a `theta_c` timeline in hundredths of a degree,
+/// with the standard error as its own series.
+#[cfg(feature = "rerun")]
+pub fn log_curves(groups: &[Group], rec: &rerun::RecordingStream) -> Result<()> {
+    let qs: [(&str, fn(&Group) -> Stat); 4] = [
+        ("rho", |g| g.rho),
+        ("z", |g| g.z),
+        ("anisotropy", |g| g.a),
+        ("theta1_deg", |g| g.theta1),
+    ];
+    for g in groups {
+        rec.set_time_sequence("theta_c", (g.theta_c * 100.0).round() as i64);
+        for (name, f) in qs {
+            let st = f(g);
+            if st.mean.is_finite() {
+                rec.log(
+                    format!("curves/{name}/{}", g.method),
+                    &rerun::Scalars::new([st.mean]),
+                )?;
+                rec.log(
+                    format!("curves/{name}/{}_sem", g.method),
+                    &rerun::Scalars::new([st.sem]),
+                )?;
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Writes every figure and its CSV into `out`; returns the files written.
 pub fn write_all(results: &Path, out: &Path) -> Result<Vec<String>> {
     register_font();

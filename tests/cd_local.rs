@@ -92,7 +92,7 @@ fn a_disk_in_a_pocket_carries_the_statics_solution() {
         let (mut solver, st) = run_for(&s, &mut bed, 0.3);
         assert_eq!(st.unconverged_steps, 0);
         // The first step starts cold (no warm start) and converges to the
-        // tolerance 1e-4 m g dt: the disk may sink by about 1e-4 g dt² ≈ 1e-5 d
+        // tolerance (1e-5 g dt in the velocities): the disk may sink by about tol·g·dt²
         // before the gap term restores it.
         let moved = (bed.pos[2] - p0).length() / s.diameter();
         assert!(moved < 1e-4, "moved {moved} d");

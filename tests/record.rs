@@ -214,3 +214,51 @@ fn unwritable_recording_path_fails_before_the_run() {
     assert_eq!(err.trim_end().lines().count(), 1, "{err}");
     assert!(err.contains("cannot write recording"), "{err}");
 }
+
+#[test]
+fn sweep_curves_go_to_rerun_as_plots() {
+    let d = std::env::temp_dir().join(format!("granrec-curves-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    let res = d.join("res.jsonl");
+    let bin = env!("CARGO_BIN_EXE_granrec");
+    let o = std::process::Command::new(bin)
+        .args([
+            "sweep",
+            "--theta-c",
+            "0:90:30",
+            "--seeds",
+            "3",
+            "--particles",
+            "200",
+            "-q",
+            "--out",
+            res.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rrd = d.join("curves.rrd");
+    let o = std::process::Command::new(bin)
+        .args([
+            "figures",
+            res.to_str().unwrap(),
+            "--out",
+            d.join("figs").to_str().unwrap(),
+            "--save",
+            rrd.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (rows, timelines) = read_back(&rrd);
+    assert!(timelines.iter().any(|t| t == "theta_c"));
+    for q in ["rho", "z", "anisotropy", "theta1_deg"] {
+        assert_eq!(
+            rows[&format!("curves/{q}/ca")],
+            4,
+            "{q}: one point per angle (0, 30, 60, 90)"
+        );
+        assert_eq!(rows[&format!("curves/{q}/ca_sem")], 4);
+    }
+}
