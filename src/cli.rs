@@ -286,6 +286,20 @@ fn run_recorded(args: &RunArgs, scene: &Scene) -> Result<deposition::RunOutput> 
     out
 }
 
+/// The sweep's curves against θc as Rerun plots.
+#[cfg(feature = "rerun")]
+fn save_curves(results: &std::path::Path, p: &std::path::Path) -> Result<()> {
+    use anyhow::Context;
+    std::fs::File::create(p).with_context(|| format!("cannot write recording {}", p.display()))?;
+    let rec = rerun::RecordingStreamBuilder::new("granrec-curves").save(p)?;
+    rec.set_log_time_enabled(false);
+    crate::figures::log_curves(&crate::figures::groups(results)?, &rec)?;
+    rec.flush_blocking()
+        .map_err(|e| anyhow::anyhow!("flushing {}: {e}", p.display()))?;
+    eprintln!("granrec figures: curves saved to {}", p.display());
+    Ok(())
+}
+
 /// Parses the command line and runs it.
 pub fn main_with(cli: Cli) -> Result<()> {
     match &cli.command {
@@ -303,6 +317,10 @@ pub fn main_with(cli: Cli) -> Result<()> {
                 files.len(),
                 a.out.display()
             );
+            #[cfg(feature = "rerun")]
+            if let Some(p) = &a.save {
+                save_curves(&a.results, p)?;
+            }
             Ok(())
         }
         Some(Command::Merge(a)) => {

@@ -164,7 +164,7 @@ fn recording_does_not_change_the_physics() {
 fn ctrl_c_midway_leaves_a_complete_recording() {
     let path = tmp("sigint.rrd");
     let _ = std::fs::remove_file(&path);
-    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_granrec"))
+    let child = std::process::Command::new(env!("CARGO_BIN_EXE_granrec"))
         .args([
             "--method",
             "cd",
