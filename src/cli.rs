@@ -98,20 +98,13 @@ pub struct MergeArgs {
 
 impl SweepArgs {
     pub fn jobs(&self) -> Result<Vec<crate::sweep::Job>> {
-        let mut base = match &self.scene {
-            Some(p) => Scene::from_file(p)?,
-            None => Scene::default(),
-        };
-        if let Some(n) = self.particles {
-            base.disks.count = n;
-        }
-        if let Some(w) = self.width {
-            base.box_.width_d = w;
-        }
-        if let Some(k) = self.substrate {
-            base.substrate.kind = k;
-        }
-        base.validate()?;
+        let base = base_scene(
+            self.scene.as_deref(),
+            self.particles,
+            self.width,
+            self.substrate,
+            |_| {},
+        )?;
         let angles = crate::sweep::parse_angles(&self.theta_c)?;
         let seeds = crate::sweep::parse_seeds(&self.seeds)?;
         let mut jobs = crate::sweep::jobs(&base, &self.methods, &angles, &seeds)?;
@@ -182,31 +175,51 @@ pub struct RunArgs {
 impl RunArgs {
     /// The scene these arguments describe, validated.
     pub fn scene(&self) -> Result<Scene> {
-        let mut s = match &self.scene {
-            Some(p) => Scene::from_file(p)?,
-            None => Scene::default(),
-        };
-        if let Some(m) = self.method {
-            s.method = m;
-        }
-        if let Some(t) = self.theta_c {
-            s.theta_c_deg = t;
-        }
-        if let Some(n) = self.particles {
-            s.disks.count = n;
-        }
-        if let Some(w) = self.width {
-            s.box_.width_d = w;
-        }
-        if let Some(seed) = self.seed {
-            s.release.seed = seed;
-        }
-        if let Some(k) = self.substrate {
-            s.substrate.kind = k;
-        }
-        s.validate()?;
-        Ok(s)
+        base_scene(
+            self.scene.as_deref(),
+            self.particles,
+            self.width,
+            self.substrate,
+            |s| {
+                if let Some(m) = self.method {
+                    s.method = m;
+                }
+                if let Some(t) = self.theta_c {
+                    s.theta_c_deg = t;
+                }
+                if let Some(seed) = self.seed {
+                    s.release.seed = seed;
+                }
+            },
+        )
     }
+}
+
+/// A scene from an optional file with the common flags on top (and any
+/// others `more` sets), validated.
+fn base_scene(
+    file: Option<&std::path::Path>,
+    particles: Option<i64>,
+    width: Option<f64>,
+    substrate: Option<SubstrateKind>,
+    more: impl FnOnce(&mut Scene),
+) -> Result<Scene> {
+    let mut s = match file {
+        Some(p) => Scene::from_file(p)?,
+        None => Scene::default(),
+    };
+    if let Some(n) = particles {
+        s.disks.count = n;
+    }
+    if let Some(w) = width {
+        s.box_.width_d = w;
+    }
+    if let Some(k) = substrate {
+        s.substrate.kind = k;
+    }
+    more(&mut s);
+    s.validate()?;
+    Ok(s)
 }
 
 /// Runs one scene headless and reports it.

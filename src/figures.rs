@@ -230,6 +230,14 @@ fn chart(
     Ok(())
 }
 
+/// The seven mean P_q of a group as CSV fields.
+fn pq_fields(g: &Group) -> String {
+    (0..7)
+        .map(|q| g.p_q[q].mean.to_string())
+        .collect::<Vec<_>>()
+        .join(",")
+}
+
 fn csv(path: &Path, header: &str, rows: &[String]) -> Result<()> {
     let mut s = String::from(header);
     s.push('\n');
@@ -497,17 +505,7 @@ pub fn write_all(results: &Path, out: &Path) -> Result<Vec<String>> {
         )?;
         let rows: Vec<String> = pooled
             .iter()
-            .map(|g| {
-                format!(
-                    "{},{},{}",
-                    g.method,
-                    g.rho.mean,
-                    (0..7)
-                        .map(|q| g.p_q[q].mean.to_string())
-                        .collect::<Vec<_>>()
-                        .join(",")
-                )
-            })
+            .map(|g| format!("{},{},{}", g.method, g.rho.mean, pq_fields(g)))
             .collect();
         csv(
             &out.join("fig14_pq_rho.csv"),
@@ -558,18 +556,7 @@ pub fn write_all(results: &Path, out: &Path) -> Result<Vec<String>> {
         )?;
         let rows: Vec<String> = picks
             .iter()
-            .map(|(_, g)| {
-                format!(
-                    "{},{},{},{}",
-                    g.method,
-                    g.theta_c,
-                    g.rho.mean,
-                    (0..7)
-                        .map(|q| g.p_q[q].mean.to_string())
-                        .collect::<Vec<_>>()
-                        .join(",")
-                )
-            })
+            .map(|(_, g)| format!("{},{},{},{}", g.method, g.theta_c, g.rho.mean, pq_fields(g)))
             .collect();
         csv(
             &out.join(format!("{name}.csv")),
