@@ -11,14 +11,18 @@ use granrec::scene::SubstrateKind;
 use std::f64::consts::PI;
 
 fn check_bed(theta_c_deg: f64, seed: i64, substrate: SubstrateKind, width_d: f64) {
-    let mut s = ca_scene(theta_c_deg, 400, seed);
+    check_bed_n(theta_c_deg, seed, substrate, width_d, 400);
+}
+
+fn check_bed_n(theta_c_deg: f64, seed: i64, substrate: SubstrateKind, width_d: f64, n: i64) {
+    let mut s = ca_scene(theta_c_deg, n, seed);
     s.substrate.kind = substrate;
     s.box_.width_d = width_d;
     let (bed, _) = deposit_ca(&s, &mut ()).unwrap();
     let d = s.diameter();
     let tc = theta_c_deg.to_radians();
     let tol = 1e-9 * d;
-    assert_eq!(bed.n_deposited(), 400);
+    assert_eq!(bed.n_deposited(), n as usize);
     for i in bed.n_fixed..bed.len() {
         assert!(bed.pos[i].is_finite());
         assert!(
@@ -103,5 +107,13 @@ fn same_seed_gives_bit_identical_packing() {
             a.pos, c.pos,
             "a different seed must give a different packing"
         );
+    }
+}
+
+#[test]
+fn a_hundred_thousand_disk_bed_keeps_every_invariant() {
+    // Large beds: 10⁵ disks 1000 d wide, loose and dense.
+    for tc in [40.0, 5.0] {
+        check_bed_n(tc, 3, SubstrateKind::Row, 1000.0, 100_000);
     }
 }
