@@ -247,8 +247,14 @@ pub fn run_one(args: &RunArgs) -> Result<()> {
 /// recording flag is given.
 fn run_observed(args: &RunArgs, scene: &Scene) -> Result<deposition::RunOutput> {
     #[cfg(feature = "rerun")]
-    if args.record.wanted() {
-        return run_recorded(args, scene);
+    {
+        if args.record.wanted() {
+            return run_recorded(args, scene);
+        }
+        anyhow::ensure!(
+            args.record.record.is_none() && !args.record.follow,
+            "--record and --follow need one of --save, --spawn, --connect, --stdout"
+        );
     }
     let _ = args;
     deposition::run(scene, &mut ())

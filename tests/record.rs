@@ -213,6 +213,13 @@ fn unwritable_recording_path_fails_before_the_run() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(err.trim_end().lines().count(), 1, "{err}");
     assert!(err.contains("cannot write recording"), "{err}");
+    // A detail level without a destination is a mistake, not a headless run.
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_granrec"))
+        .args(["--record", "steps"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("need one of --save"));
 }
 
 #[test]
