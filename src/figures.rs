@@ -12,7 +12,6 @@ use anyhow::{Context, Result, bail};
 use plotters::prelude::*;
 use serde_json::Value;
 use std::collections::BTreeMap;
-use std::fmt::Write as _;
 use std::path::Path;
 
 /// Mean and standard error of the mean.
@@ -596,9 +595,8 @@ pub fn write_all(results: &Path, out: &Path) -> Result<Vec<String>> {
         written.push("fig09_p_theta_polar.png".into());
         written.push("fig09_p_theta_polar.csv".into());
     }
-    let mut s = String::new();
-    let _ = writeln!(s, "{}", serde_json::to_string_pretty(&regimes)?);
-    crate::output::Sink::create(&out.join("regimes.json"))?.commit(s.as_bytes())?;
+    let json = serde_json::to_string_pretty(&regimes)? + "\n";
+    crate::output::Sink::create(&out.join("regimes.json"))?.commit(json.as_bytes())?;
     written.push("regimes.json".into());
     Ok(written)
 }

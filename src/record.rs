@@ -334,6 +334,17 @@ impl Recorder {
         self.logged.contact_frames += 1;
     }
 
+    /// The disk being deposited, at `p` (logged coordinates).
+    fn log_falling(&mut self, p: [f32; 2], color: [u8; 3]) {
+        let r = self.rec.log(
+            "world/falling",
+            &rerun::Points2D::new([p])
+                .with_radii([0.5f32])
+                .with_colors([rgb(color)]),
+        );
+        self.check(r);
+    }
+
     fn time_step(&mut self) {
         self.step += 1;
         self.logged.steps += 1;
@@ -394,13 +405,7 @@ impl Observer for Recorder {
                 )),
             );
             self.check(r);
-            let r = self.rec.log(
-                "world/falling",
-                &rerun::Points2D::new([self.p(at)])
-                    .with_radii([0.5f32])
-                    .with_colors([rgb(RELEASED)]),
-            );
-            self.check(r);
+            self.log_falling(self.p(at), RELEASED);
         }
     }
 
@@ -442,13 +447,7 @@ impl Observer for Recorder {
         };
         let color = if rule.is_freeze() { FROZEN } else { RELEASED };
         let p = self.p(at);
-        let r = self.rec.log(
-            "world/falling",
-            &rerun::Points2D::new([p])
-                .with_radii([0.5f32])
-                .with_colors([rgb(color)]),
-        );
-        self.check(r);
+        self.log_falling(p, color);
         let r = self.rec.log(
             "world/falling/path",
             &rerun::LineStrips2D::new([self.path.clone()])
@@ -522,13 +521,7 @@ impl Observer for Recorder {
         if self.falling {
             let p = self.p(bed.pos[newest]);
             self.path.push(p);
-            let r = self.rec.log(
-                "world/falling",
-                &rerun::Points2D::new([p])
-                    .with_radii([0.5f32])
-                    .with_colors([rgb(RELEASED)]),
-            );
-            self.check(r);
+            self.log_falling(p, RELEASED);
         }
         // The whole bed is logged again only once some disk has moved by
         // BED_FRAME_MOVE since the last frame (every step at `iterations`):
