@@ -206,6 +206,38 @@ fn coulomb_sliding_is_an_effect_a_scene_can_add() {
 }
 
 #[test]
+fn restitution_uses_the_impact_velocity_so_a_bouncing_disk_comes_to_rest() {
+    // Pins a fix: the Newton target was taken from the free velocity, which
+    // includes gravity's g·dt, so a disk resting on the floor "impacted" at
+    // g·dt every step and jittered at e·g·dt (0.15 m/s) for ever; a bed with
+    // restitution never came to rest (granrec bench: 15 disks, 11 677 steps).
+    // With the velocity at the start of the step, the bounces decay as e^k.
+    let mut s = scene(0.0);
+    s.effects.restitution = 0.5;
+    let mut bed = bed_with(&s, &[], &[(8.0, 2.5)]);
+    let mut solver = Solver::new(&s, &bed);
+    let mut stats = CdStats::default();
+    let rested = settle(
+        &mut solver,
+        &mut bed,
+        &mut stats,
+        s.release.rest_speed,
+        2.0,
+        &mut (),
+    )
+    .unwrap();
+    assert!(
+        rested,
+        "still bouncing after 2 s: speed {}",
+        stats.final_max_speed
+    );
+    assert!((bed.pos[0].y - s.radius()).abs() < 1e-4 * s.diameter());
+    // Rest within the geometric decay of the bounces: from 0.3 m/s to the
+    // rest speed 0.003 m/s takes log(100)/log(2) ≈ 7 bounces, each shorter.
+    assert!(stats.sim_time_s < 0.5, "took {} s", stats.sim_time_s);
+}
+
+#[test]
 fn restitution_is_an_effect_a_scene_can_add() {
     // A disk falling at the velocity barrier onto the floor rebounds at e
     // times its impact speed with Newton's law, and not at all with e = 0.

@@ -5,9 +5,10 @@
 //! One time step is a list of stages (after rapier and Box2D v3):
 //! 1. `detect`: contacts with a gap below the alert distance (cell grid,
 //!    periodic x), sorted by a stable key;
-//! 2. `free_velocities`: gravity, then the velocity barrier `|v| ≤ vmax`;
-//! 3. `prepare`: Delassus blocks, the normal target `un* = −g/dt`
-//!    (and restitution when asked for);
+//! 2. `prepare`: the normal target `un* = −g/dt`, and with restitution the
+//!    Newton target from the velocity at the start of the step (the impact
+//!    velocity);
+//! 3. `free_velocities`: gravity, then the velocity barrier `|v| ≤ vmax`;
 //! 4. `warm_start`: last step's impulses of the same contacts, applied;
 //! 5. `solve`: Gauss–Seidel sweeps until the largest change of a body
 //!    velocity over a sweep is below `tolerance · g dt` (or the quadratic
@@ -301,8 +302,12 @@ impl Solver {
     pub fn step<O: Observer>(&mut self, bed: &mut Bed, obs: &mut O) -> StepStats {
         self.sync_bodies(bed);
         self.detect(bed);
-        self.free_velocities(bed);
+        // The restitution target needs the impact velocity: the velocity at
+        // the start of the step, before gravity's increment (with the free
+        // velocity a disk resting on the floor "impacts" at g·dt every step
+        // and, with e > 0, jitters at e·g·dt for ever; granrec bench found it).
         self.prepare();
+        self.free_velocities(bed);
         self.warm_start();
         let (sweeps, residual, converged) = self.solve(&bed.radius, obs);
         self.integrate(bed);
