@@ -29,6 +29,19 @@ pub enum Command {
     Merge(MergeArgs),
     /// The paper's figures (PNG and CSV) from a results file.
     Figures(FiguresArgs),
+    /// Benchmark suite: accuracy against time, scaling, effects, recording
+    /// (Markdown tables, CSV and a Pareto plot; docs/bench.md is its output).
+    Bench(BenchArgs),
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct BenchArgs {
+    /// Output directory: bench.md and bench/*.csv, bench/pareto.png.
+    #[arg(long, value_name = "DIR", default_value = "docs")]
+    pub out: PathBuf,
+    /// Tiny runs (a minute): the same tables, for checking the suite itself.
+    #[arg(long)]
+    pub quick: bool,
 }
 
 #[derive(Args, Debug, Clone)]
@@ -340,6 +353,20 @@ pub fn main_with(cli: Cli) -> Result<()> {
             if let Some(p) = &a.save {
                 save_curves(&a.results, p)?;
             }
+            Ok(())
+        }
+        Some(Command::Bench(a)) => {
+            let size = if a.quick {
+                crate::bench::Size::QUICK
+            } else {
+                crate::bench::Size::FULL
+            };
+            let r = crate::bench::run(&size, a.quick, &a.out)?;
+            eprintln!(
+                "granrec bench: {} files in {}",
+                r.files.len(),
+                a.out.display()
+            );
             Ok(())
         }
         Some(Command::Merge(a)) => {

@@ -136,7 +136,7 @@ pub fn regimes(groups: &[Group]) -> Regimes {
     }
 }
 
-const COLORS: [RGBColor; 6] = [
+pub(crate) const COLORS: [RGBColor; 6] = [
     RGBColor(200, 60, 40),
     RGBColor(40, 90, 200),
     RGBColor(40, 150, 70),
@@ -145,7 +145,7 @@ const COLORS: [RGBColor; 6] = [
     RGBColor(60, 60, 60),
 ];
 
-fn register_font() {
+pub(crate) fn register_font() {
     // A font embedded in the binary: figures need no system fonts.
     let _ =
         plotters::style::register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular());

@@ -11,6 +11,7 @@
 //! [`metrics`].
 
 pub mod bed;
+pub mod bench;
 pub mod ca;
 pub mod cd;
 pub mod cli;

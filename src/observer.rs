@@ -82,6 +82,8 @@ pub struct CdStepView<'a> {
     pub sim_time: f64,
     pub sweeps: u32,
     pub residual: f64,
+    /// Largest contact-law violation left by the step, in g·dt.
+    pub law_residual: f64,
     pub converged: bool,
     pub kinetic_energy: f64,
     pub max_speed: f64,

@@ -17,7 +17,9 @@
 //! - `world/ca/pivot`, `log/ca`: the rule of each CA relaxation step;
 //! - `world/contacts`: CD contact network (width ∝ normal impulse, colour by
 //!   status), when a disk is deposited (every step at `iterations`);
-//! - `solver/*`: sweeps, residual, kinetic energy, largest speed per CD step;
+//! - `solver/*`: sweeps, residual (the stopping rule), law residual (the
+//!   contact laws' largest violation), kinetic energy, largest speed per CD
+//!   step;
 //!   `solver/gs_residual` per sweep;
 //! - `metrics/*`: ρ, z, a after each deposited disk.
 
@@ -511,6 +513,7 @@ impl Observer for Recorder {
         for (name, x) in [
             ("solver/sweeps", v.sweeps as f64),
             ("solver/residual", v.residual),
+            ("solver/law_residual", v.law_residual),
             ("solver/kinetic_energy", v.kinetic_energy),
             ("solver/max_speed", v.max_speed),
         ] {

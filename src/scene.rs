@@ -367,6 +367,21 @@ impl Scene {
             &format!("at most 0.5 d / dt = {} m/s", 0.5 * d / c.dt),
             c.vmax,
         )?;
+        // The barrier caps the free velocity, gravity's increment included: a
+        // disk at rest must receive its whole weight g·dt from its contacts,
+        // so the barrier must not cut it (α = vmax/(g dt) ≥ 1, the paper's
+        // α = 1 is the limit). With g·dt > vmax every disk at rest is short
+        // of 1 − α of its weight and no static balance exists (measured: a
+        // force imbalance of 0.82 m g at dt = 0.0167 s).
+        check(
+            c.gravity * c.dt <= c.vmax * (1.0 + 1e-9),
+            "cd.dt",
+            &format!(
+                "at most vmax / g = {} s (the velocity barrier would cut gravity)",
+                c.vmax / c.gravity
+            ),
+            c.dt,
+        )?;
         check(
             c.tolerance.is_finite() && c.tolerance > 0.0 && c.tolerance < 1.0,
             "cd.tolerance",
@@ -447,6 +462,20 @@ mod tests {
         let e = Scene::from_toml("theta_c_deg = 10\n[disks]\ncuont = 5\n").unwrap_err();
         let m = e.to_string();
         assert!(m.contains("line 3") && m.contains("cuont"), "{m}");
+    }
+
+    #[test]
+    fn a_time_step_that_lets_the_barrier_cut_gravity_is_refused() {
+        // Pins a rule found by the hard cases: with g·dt > vmax the barrier
+        // takes part of every resting disk's weight away (force imbalance
+        // 0.82 m g at dt = 0.0167 s, vmax = 0.3 m/s). The paper's α = 1 is the limit.
+        let mut s = Scene::default();
+        assert!(s.validate().is_ok(), "the paper's α = 1 is allowed");
+        s.cd.dt = 0.006;
+        let e = s.validate().unwrap_err().to_string();
+        assert!(e.contains("cd.dt") && e.contains("vmax / g"), "{e}");
+        s.cd.vmax = 0.6;
+        assert!(s.validate().is_ok(), "α = 1 again at dt = 0.006");
     }
 
     #[test]

@@ -94,6 +94,7 @@ struct Trace {
     power_bound: Vec<f64>,
     overlap: Vec<f64>,
     tol_v: f64,
+    tol: f64,
     g: f64,
     m: f64,
     dt: f64,
@@ -139,15 +140,17 @@ impl Observer for Trace {
         self.overlap
             .push(v.contacts.iter().map(|c| -c.gap).fold(0.0, f64::max));
         // What the power may be: the push-out of overlaps, Rn·(−g)/dt, plus
-        // the laws' residual at the solver tolerance, |R|·tol·g·dt (ten times,
-        // for the slow Gauss–Seidel tail).
+        // the work of the law violations the step leaves, |R|·res·g·dt, with
+        // res the law residual the solver reports for the step, and at least
+        // ten times the tolerance (the slow Gauss–Seidel tail).
         let r = bed.max_radius;
+        let res_v = (10.0 * self.tol_v).max(v.law_residual * self.tol_v / self.tol);
         self.power_bound.push(
             v.contacts
                 .iter()
                 .map(|c| {
                     c.rn * (-c.gap).max(0.0) / self.dt
-                        + 10.0 * self.tol_v * (c.rn.abs() + c.rt.abs() + c.m.abs() / r)
+                        + res_v * (c.rn.abs() + c.rt.abs() + c.m.abs() / r)
                 })
                 .sum(),
         );
@@ -165,6 +168,7 @@ fn trace_for(s: &Scene, body: usize) -> Trace {
         power_bound: vec![],
         overlap: vec![],
         tol_v: s.cd.tolerance * s.cd.gravity * s.cd.dt,
+        tol: s.cd.tolerance,
         g: s.cd.gravity,
         m,
         dt: s.cd.dt,

@@ -185,3 +185,69 @@ fn metrics_json_has_the_documented_fields_and_is_deterministic() {
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("stdout is pure JSON");
     assert_eq!(v["particles"], 50);
 }
+
+#[test]
+fn bench_writes_its_page_tables_and_plot() {
+    // `granrec bench --quick`: the suite of docs/bench.md on tiny runs.
+    let dir = tmpdir("bench");
+    let out = granrec(&["bench", "--quick", "--out", dir.to_str().unwrap()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let md = std::fs::read_to_string(dir.join("bench.md")).unwrap();
+    for heading in [
+        "## CD accuracy against time",
+        "## CA: cost per disk",
+        "## CD: cost against N and box width",
+        "## Effects: what each costs",
+    ] {
+        assert!(md.contains(heading), "missing {heading}");
+    }
+    // One row per knob value of the accuracy study, the default in bold.
+    let rows = md
+        .lines()
+        .filter(|l| {
+            [
+                "| tolerance |",
+                "| sweep cap |",
+                "| time step",
+                "| velocity barrier",
+                "| relaxation |",
+            ]
+            .iter()
+            .any(|k| l.starts_with(k))
+        })
+        .count();
+    assert_eq!(rows, 5 + 5 + 3 + 3 + 3, "{md}");
+    let bold = md
+        .lines()
+        .filter(|l| l.contains("**") && !l.starts_with("| N ") && l.starts_with('|'))
+        .count();
+    assert_eq!(bold, 5, "one default per knob: {md}");
+    for f in [
+        "accuracy.csv",
+        "ca_scaling.csv",
+        "cd_scaling.csv",
+        "effects.csv",
+    ] {
+        let csv = std::fs::read_to_string(dir.join("bench").join(f)).unwrap();
+        assert!(csv.lines().count() > 2, "{f}: {csv}");
+        assert!(!csv.contains("NaN,") || f == "accuracy.csv", "{f}: {csv}");
+    }
+    let png = std::fs::read(dir.join("bench/pareto.png")).unwrap();
+    assert_eq!(&png[1..4], b"PNG");
+    // An output directory that cannot be made fails before any work.
+    let file = dir.join("a-file");
+    std::fs::write(&file, "x").unwrap();
+    fails_with(
+        &[
+            "bench",
+            "--quick",
+            "--out",
+            file.join("sub").to_str().unwrap(),
+        ],
+        "cannot create",
+    );
+}

@@ -69,6 +69,10 @@ pub struct CdParams {
     pub law: Law,
     /// Reference impulse `m g dt` of one disk (kg·m/s).
     pub impulse_scale: f64,
+    /// A gap below this (1e-6 d) is a touching contact even if it carried
+    /// nothing yet: disks placed in contact (a CA packing, a built column)
+    /// have gaps of ±1e-17 m from rounding and must keep their friction.
+    pub touching: f64,
 }
 
 impl CdParams {
@@ -101,6 +105,7 @@ impl CdParams {
                 restitution: e.restitution,
             },
             impulse_scale: mass * c.gravity * c.dt,
+            touching: 1e-6 * scene.diameter(),
         }
     }
 }
@@ -118,6 +123,12 @@ struct Contact {
     r_roll: f64,
     w: Delassus,
     un_min: f64,
+    /// Whether the contact is closed: it carried a normal impulse in the
+    /// last step, or touches (`CdParams::touching`).
+    closed: bool,
+    /// Whether its friction acts in this step: closed, or closing onto a
+    /// body while the other is not yet supported (see `Solver::frictions`).
+    frictional: bool,
     r: [f64; 3],
     status: ContactStatus,
 }
@@ -138,6 +149,36 @@ impl Contact {
     }
 }
 
+/// A copy of the solver's iterate: velocities and contact impulses.
+#[derive(Default)]
+struct Snapshot {
+    residual: f64,
+    v: Vec<DVec2>,
+    omega: Vec<f64>,
+    r: Vec<([f64; 3], ContactStatus)>,
+}
+
+impl Snapshot {
+    fn take(&mut self, residual: f64, v: &[DVec2], omega: &[f64], contacts: &[Contact]) {
+        self.residual = residual;
+        self.v.clear();
+        self.v.extend_from_slice(v);
+        self.omega.clear();
+        self.omega.extend_from_slice(omega);
+        self.r.clear();
+        self.r.extend(contacts.iter().map(|c| (c.r, c.status)));
+    }
+
+    fn restore(&self, v: &mut [DVec2], omega: &mut [f64], contacts: &mut [Contact]) {
+        v.copy_from_slice(&self.v);
+        omega.copy_from_slice(&self.omega);
+        for (c, &(r, s)) in contacts.iter_mut().zip(&self.r) {
+            c.r = r;
+            c.status = s;
+        }
+    }
+}
+
 /// Per-step solver report.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct StepStats {
@@ -145,6 +186,9 @@ pub struct StepStats {
     /// Local problems solved in the step (contacts visited over all sweeps).
     pub visits: u64,
     pub residual: f64,
+    /// Largest violation of a contact law left by the step, in g·dt (see
+    /// [`Solver::law_residual`]): what the stopping rule does not see.
+    pub law_residual: f64,
     pub converged: bool,
     pub contacts: usize,
     pub kinetic_energy: f64,
@@ -161,6 +205,11 @@ pub struct CdStats {
     pub mean_sweeps_per_step: f64,
     pub max_sweeps_in_a_step: u32,
     pub unconverged_steps: u64,
+    /// Largest and mean law residual of the steps, in g·dt.
+    #[serde(default)]
+    pub max_law_residual: f64,
+    #[serde(default)]
+    pub mean_law_residual: f64,
     pub sim_time_s: f64,
     pub final_kinetic_energy: f64,
     pub final_max_speed: f64,
@@ -184,6 +233,8 @@ impl CdStats {
         if !s.converged {
             self.unconverged_steps += 1;
         }
+        self.max_law_residual = self.max_law_residual.max(s.law_residual);
+        self.mean_law_residual += s.law_residual;
         self.sim_time_s += dt;
         self.final_kinetic_energy = s.kinetic_energy;
         self.final_max_speed = s.max_speed;
@@ -207,6 +258,7 @@ impl CdStats {
         let n = self.steps.max(1) as f64;
         self.mean_sweeps_per_step = self.sweeps as f64 / n;
         self.mean_contacts /= n;
+        self.mean_law_residual /= n;
     }
 }
 
@@ -228,6 +280,10 @@ pub struct Solver {
     visits: u64,
     v_prev: Vec<DVec2>,
     omega_prev: Vec<f64>,
+    /// The best iterate of the current step (smallest residual so far).
+    best: Snapshot,
+    /// Closed or closing contacts of each body in the current step.
+    held: Vec<u32>,
     rng: TieBreak,
     views: Vec<CdContactView>,
     pub step_index: u64,
@@ -252,6 +308,8 @@ impl Solver {
             visits: 0,
             v_prev: Vec::new(),
             omega_prev: Vec::new(),
+            best: Snapshot::default(),
+            held: Vec::new(),
             rng: TieBreak::new(scene.seed() ^ 0x005e_ed0f_c0de),
             views: Vec::new(),
             step_index: 0,
@@ -309,7 +367,9 @@ impl Solver {
         self.prepare();
         self.free_velocities(bed);
         self.warm_start();
+        self.frictions();
         let (sweeps, residual, converged) = self.solve(&bed.radius, obs);
+        let law_residual = self.law_residual() / (self.params.gravity * self.params.dt);
         self.integrate(bed);
         self.store_impulses();
         self.step_index += 1;
@@ -319,6 +379,7 @@ impl Solver {
             sweeps,
             visits: self.visits,
             residual,
+            law_residual,
             converged,
             contacts: self.contacts.len(),
             kinetic_energy: ke,
@@ -330,6 +391,7 @@ impl Solver {
             sim_time: self.time,
             sweeps,
             residual,
+            law_residual,
             converged,
             kinetic_energy: ke,
             max_speed: vmax,
@@ -371,6 +433,8 @@ impl Solver {
                     r_roll,
                     w: Delassus::new(self.inv_m[a], self.inv_i[a], ra, imb, iib, rb),
                     un_min: 0.0,
+                    closed: true,
+                    frictional: true,
                     r: [0.0; 3],
                     status: ContactStatus::Open,
                 });
@@ -437,6 +501,46 @@ impl Solver {
                 }
             }
             self.contacts[k].un_min = un_min;
+            self.contacts[k].closed = c.gap <= self.params.touching;
+        }
+    }
+
+    /// Which contacts carry friction in this step. A closed contact does. A
+    /// contact that closes during the step (predicted from the velocities
+    /// before the solve) does when one of its moving bodies has no other
+    /// closed or closing contact: a falling disk meeting the bed at one
+    /// point sticks at once, as in the CA model. It is frictionless for that
+    /// one step when each body is fixed or has another such contact: a disk
+    /// rolling on one support into a second, or landing in a pocket. With
+    /// friction there, stick at both supports and exact closure of the new
+    /// gap are four conditions on three velocities, with no solution:
+    /// measured, Gauss–Seidel ran 1000 sweeps to a residual of 0.34 g·dt and
+    /// overlapped the supports by 3e-3 d (θc = 0, a disk rolling into a
+    /// pocket), and a disk dropped exactly into a pocket rested 1.3e-3 d off
+    /// centre. Making every closing contact frictionless instead raised ρ at
+    /// θc = 40° by 0.034 (four seeds, 300 disks): each landing slid a step.
+    fn frictions(&mut self) {
+        let dt = self.params.dt;
+        self.held.clear();
+        self.held.resize(self.v.len(), 0);
+        for k in 0..self.contacts.len() {
+            let c = self.contacts[k];
+            let closing = c.gap + dt * self.local_velocity(&c)[0] < 0.0;
+            if c.closed || closing {
+                self.held[c.a as usize] += 1;
+                if let Other::Body(j) = c.b {
+                    self.held[j] += 1;
+                }
+            }
+        }
+        for c in &mut self.contacts {
+            // A body alone on this contact (count 1) makes it frictional.
+            let alone_a = self.held[c.a as usize] <= 1;
+            let alone_b = match c.b {
+                Other::Body(j) => self.inv_m[j] > 0.0 && self.held[j] <= 1,
+                Other::Floor => false,
+            };
+            c.frictional = c.closed || alone_a || alone_b;
         }
     }
 
@@ -451,6 +555,7 @@ impl Solver {
             if j < self.warm.len() && self.warm[j].0 == key {
                 let r = self.warm[j].1;
                 self.contacts[k].r = r;
+                self.contacts[k].closed = true;
                 let c = self.contacts[k];
                 self.apply(&c, r);
             }
@@ -465,11 +570,28 @@ impl Solver {
         self.order.clear();
         self.order.extend(0..nc as u32);
         let law = self.params.law;
+        // A contact that closes during the step (open, and carrying nothing
+        // in the last step) only stops the approach: its friction acts from
+        // the next step on. With friction at a distance, two closing contacts
+        // of one disk ask for exact closure of both gaps and no slip at both
+        // (four conditions on three velocities), which has no solution:
+        // measured, a disk rolling into a pocket at θc = 0 ran 1000 sweeps to
+        // a residual of 0.34 g·dt and overlapped its supports by 3e-3 d, and a
+        // disk landing exactly in a pocket came to rest 1.3e-3 d off centre.
+        // Not "gap below a threshold": a disk rolling over another at v opens
+        // its contact by (v dt)²/2d a step (4e-3 d at the barrier) and must
+        // keep its friction.
+        let closing = Law {
+            mu_s: 0.0,
+            mu_r: 0.0,
+            restitution: law.restitution,
+        };
         let scale = self.params.impulse_scale;
         let vscale = self.params.gravity * self.params.dt;
         let mut residual = f64::INFINITY;
         let mut sweeps = 0;
         let want_sweeps = obs.wants_cd_sweeps();
+        self.best.residual = f64::INFINITY;
         // Active-set Gauss–Seidel: the first sweep visits every contact; a
         // later sweep visits only contacts with a body that some contact
         // changed by more than a tenth of the tolerance in the sweep before.
@@ -548,7 +670,13 @@ impl Solver {
                     dv.dot(c.t) + c.ra * omega[a] + c.rb * wb - w.tt * c.r[1] - w.tr * c.r[2],
                     omega[a] - wb - w.tr * c.r[1] - w.rr * c.r[2],
                 ];
-                let Local { rn, rt, m, status } = law::solve(&law, &w, uf, c.un_min, c.r_roll);
+                let Local { rn, rt, m, status } = law::solve(
+                    if c.frictional { &law } else { &closing },
+                    &w,
+                    uf,
+                    c.un_min,
+                    c.r_roll,
+                );
                 // Under-relaxation: a convex combination of two admissible
                 // impulses (the admissible set is a convex cone) is admissible.
                 let d = [
@@ -602,8 +730,69 @@ impl Solver {
             if pair_done && residual <= self.params.tolerance {
                 return (sweeps, residual, true);
             }
+            // Keep the best iterate (on every halving of the residual, so at
+            // most a few dozen copies a step).
+            if pair_done && residual < 0.5 * self.best.residual {
+                self.best
+                    .take(residual, &self.v, &self.omega, &self.contacts);
+            }
+        }
+        // Capped. Gauss–Seidel without sliding is not monotone: a contact
+        // whose normal impulse vanishes drops a tangential impulse that no
+        // bound limited, and the residual can climb back from 1e-4 to 0.4
+        // (measured on the θc = 0 lattice). Leave the step at its best
+        // iterate, not its last.
+        if residual > self.best.residual {
+            residual = self.best.residual;
+            self.best
+                .restore(&mut self.v, &mut self.omega, &mut self.contacts);
         }
         (sweeps, residual, false)
+    }
+
+    /// Largest violation of the contact laws by the current velocities and
+    /// impulses (m/s): for each contact, the change of its relative velocity
+    /// (normal, tangential, and rolling times the rolling radius) that its
+    /// exact local solve would make now. Not the stopping rule, a report:
+    /// Gauss–Seidel on a stiff chain changes the body velocities little over
+    /// a sweep while each contact undoes its neighbour's correction, so the
+    /// velocity-change rule stops where the laws are still violated
+    /// (measured: a 30-disk leaning chain at θc = 90° toppled with every
+    /// step "converged" and stick violated by 4e-3 g·dt). As the stopping
+    /// rule at 1e-5, 78% of the steps of a 300-disk deposition ran to the cap
+    /// (4× the time), so it is measured and reported instead.
+    pub(crate) fn law_residual(&self) -> f64 {
+        let law = &self.params.law;
+        let closing = &Law {
+            mu_s: 0.0,
+            mu_r: 0.0,
+            restitution: law.restitution,
+        };
+        let mut worst: f64 = 0.0;
+        for c in &self.contacts {
+            let [un, ut, wr] = self.local_velocity(c);
+            let w = c.w;
+            let uf = [
+                un - w.nn * c.r[0],
+                ut - w.tt * c.r[1] - w.tr * c.r[2],
+                wr - w.tr * c.r[1] - w.rr * c.r[2],
+            ];
+            let l = law::solve(
+                if c.frictional { law } else { closing },
+                &w,
+                uf,
+                c.un_min,
+                c.r_roll,
+            );
+            let d = [l.rn - c.r[0], l.rt - c.r[1], l.m - c.r[2]];
+            let du = [
+                w.nn * d[0],
+                w.tt * d[1] + w.tr * d[2],
+                (w.tr * d[1] + w.rr * d[2]) * c.r_roll,
+            ];
+            worst = worst.max(du[0].abs() + du[1].abs() + du[2].abs());
+        }
+        worst
     }
 
     /// Norm of the body-velocity change over the last sweep (m/s).
