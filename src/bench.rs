@@ -223,6 +223,7 @@ pub struct AccRow {
     pub steps: f64,
     pub sweeps_per_step: f64,
     pub unconverged: f64,
+    pub law_residual: f64,
     pub force_residual: f64,
     pub overlap_d: f64,
     pub rho: f64,
@@ -250,6 +251,7 @@ fn acc_row(knob: &str, value: f64, is_default: bool, runs: &[CdRun], refs: &[CdR
         steps: f(&|r| r.stats.steps as f64),
         sweeps_per_step: f(&|r| r.stats.mean_sweeps_per_step),
         unconverged: f(&|r| r.stats.unconverged_steps as f64 / r.stats.steps.max(1) as f64),
+        law_residual: f(&|r| r.stats.mean_law_residual),
         force_residual: runs
             .iter()
             .map(|r| r.stats.final_force_imbalance)
@@ -323,8 +325,9 @@ fn accuracy(size: &Size, out: &Path, md: &mut String) -> Result<Vec<AccRow>> {
          varied at a time around the defaults (**bold**). Reference: tolerance 1e-6, cap 3000, \
          dt 0.0015 s (vmax 0.15 m/s, α = 1): CPU {:.2} s, ρ = {:.4} (seed-to-seed σ = {:.4}: two runs whose \
          trajectories have decorrelated differ by 2σ/√π = {:.4} on average, the floor under \
-         every |Δ| below). |Δ| are paired with the reference run of the same seed; force \
-         residual is the largest end-state imbalance of any disk (m g); overlap the largest at \
+         every |Δ| below). |Δ| are paired with the reference run of the same seed; law \
+         residual is the mean over steps of the largest contact-law violation (g·dt), force \
+         residual the largest end-state imbalance of any disk (m g); overlap the largest at \
          any release or at the end.\n",
         size.acc_disks,
         size.acc_width_d,
@@ -336,22 +339,23 @@ fn accuracy(size: &Size, out: &Path, md: &mut String) -> Result<Vec<AccRow>> {
     );
     let _ = writeln!(
         md,
-        "| knob | value | CPU (s) | steps | sweeps/step | unconverged steps | force residual | overlap (d) | ρ | \\|Δρ\\| | \\|Δz\\| | \\|Δa\\| |\n|---|---|---|---|---|---|---|---|---|---|---|---|"
+        "| knob | value | CPU (s) | steps | sweeps/step | unconverged steps | law residual | force residual | overlap (d) | ρ | \\|Δρ\\| | \\|Δz\\| | \\|Δa\\| |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|"
     );
     let mut csv = String::from(
-        "knob,value,default,cpu_s,steps,sweeps_per_step,unconverged_fraction,force_residual,overlap_d,rho,d_rho,d_z,d_a\n",
+        "knob,value,default,cpu_s,steps,sweeps_per_step,unconverged_fraction,law_residual,force_residual,overlap_d,rho,d_rho,d_z,d_a\n",
     );
     for a in &rows {
         let b = |s: String| if a.is_default { format!("**{s}**") } else { s };
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {:.0} | {:.0} | {:.1}% | {:.1e} | {:.1e} | {:.4} | {:.4} | {:.3} | {:.3} |",
+            "| {} | {} | {} | {:.0} | {:.0} | {:.1}% | {:.1e} | {:.1e} | {:.1e} | {:.4} | {:.4} | {:.3} | {:.3} |",
             a.knob,
             b(format!("{}", a.value)),
             b(format!("{:.2}", a.cpu_s)),
             a.steps,
             a.sweeps_per_step,
             100.0 * a.unconverged,
+            a.law_residual,
             a.force_residual,
             a.overlap_d,
             a.rho,
@@ -361,7 +365,7 @@ fn accuracy(size: &Size, out: &Path, md: &mut String) -> Result<Vec<AccRow>> {
         );
         let _ = writeln!(
             csv,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             a.knob,
             a.value,
             a.is_default,
@@ -369,6 +373,7 @@ fn accuracy(size: &Size, out: &Path, md: &mut String) -> Result<Vec<AccRow>> {
             a.steps,
             a.sweeps_per_step,
             a.unconverged,
+            a.law_residual,
             a.force_residual,
             a.overlap_d,
             a.rho,
