@@ -258,3 +258,48 @@ fn restitution_is_an_effect_a_scene_can_add() {
         );
     }
 }
+
+/// Largest overlap and steps at the sweep cap of a run.
+#[derive(Default)]
+struct Worst {
+    overlap: f64,
+    capped: u64,
+}
+
+impl granrec::observer::Observer for Worst {
+    fn wants_cd_contacts(&self) -> bool {
+        true
+    }
+    fn cd_step(&mut self, v: &granrec::observer::CdStepView) {
+        self.capped += u64::from(!v.converged);
+        for c in v.contacts {
+            self.overlap = self.overlap.max(-c.gap);
+        }
+    }
+}
+
+#[test]
+fn a_disk_rolling_into_a_pocket_meets_its_second_support_without_friction_at_a_distance() {
+    // Pins a fix. At θc = 0 the first disk of seed 1 on an 8-disk row lands
+    // on row disk 6 and rolls without slipping into the pocket of disks 6
+    // and 7, arriving spinning at 50 rad/s. In the step in which it reaches
+    // disk 7, sticking friction at that still open contact together with
+    // stick on disk 6 asked for four conditions on three velocities:
+    // Gauss–Seidel ran 1000 sweeps to a residual of 0.34 g·dt and the disk
+    // overlapped its supports by 3e-3 d. The closing contact is now
+    // frictionless for that one step (docs/physics.md).
+    let mut s = scene(0.0);
+    s.substrate.kind = granrec::scene::SubstrateKind::Row;
+    s.box_.width_d = 8.0;
+    s.disks.count = 1;
+    let mut w = Worst::default();
+    let out = granrec::deposition::run(&s, &mut w).unwrap();
+    let d = s.diameter();
+    assert!(w.overlap / d < 1e-4, "overlap {} d", w.overlap / d);
+    assert_eq!(w.capped, 0, "steps at the sweep cap");
+    let p = out.bed.pos[8] / d;
+    assert!(
+        (p.x - 7.0).abs() < 1e-4 && (p.y - (0.5 + 0.75f64.sqrt())).abs() < 1e-4,
+        "{p:?}"
+    );
+}

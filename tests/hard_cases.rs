@@ -535,3 +535,25 @@ fn the_smallest_and_largest_time_steps_stay_stable() {
     s.cd.dt = 0.0031;
     assert!(s.validate().unwrap_err().to_string().contains("cd.dt"));
 }
+
+#[test]
+#[ignore = "fails today: Gauss–Seidel cannot hold rigid trees (issue #4, docs/physics.md)"]
+fn a_ca_packing_at_ninety_degrees_is_static_under_contact_dynamics() {
+    // At θc = 90° nothing can roll or slide and every CA disk rests with a
+    // positive normal force, so the CA packing is statically admissible and
+    // relaxing it by CD must move nothing. Measured today (150 disks, 16 d,
+    // seeds 0–2): ρ rises from 0.394 to 0.436 and CD deposition gives 0.457,
+    // which makes the CD–CA gap at high θc largely numerical.
+    let mut s = Scene::default();
+    s.method = Method::CaRelax;
+    s.theta_c_deg = 90.0;
+    s.disks.count = 150;
+    s.box_.width_d = 16.0;
+    let out = run(&s, &mut ()).unwrap();
+    let r = out.relax.unwrap();
+    assert!(
+        r.max_displacement_d < 1e-2,
+        "moved {} d",
+        r.max_displacement_d
+    );
+}
