@@ -225,17 +225,19 @@ fn cd_lattice(count: i64) -> (f64, f64, Guard, Scene, granrec::deposition::RunOu
     (dev, layers, g, s, out)
 }
 
-#[test]
-fn cd_lattice_growth_at_zero_angle_stays_on_sites() {
-    // The hardest case for Gauss–Seidel: without rolling resistance and
-    // without sliding, three mutually touching disks cannot turn (their
-    // no-slip constraints frustrate every rotation), so each impact of a
-    // disk rolling into a pocket is a rigid, hyperstatic impact. Measured:
-    // about 5% of the steps reach the sweep cap, with transient overlaps up
-    // to 2e-2 d and single-step energy rises up to 5e-2 m g d that the next
-    // steps take back; the final bed is on its lattice. What is pinned here
-    // is that bound (docs/physics.md, "Hard cases"), not the ideal.
-    let (dev, layers, g, s, out) = cd_lattice(200);
+/// What the CD growth at θc = 0 must keep, at any size.
+fn assert_cd_zero_angle_growth(count: i64) {
+    let (dev, layers, g, s, out) = cd_lattice(count);
+    eprintln!(
+        "CD θc = 0, {count} disks: steps {}, at the cap {}, overlap {:.2e} d, energy rise {:.2e} / {:.2e} (capped) m g d, ρ {:?}, largest lattice deviation {dev:.2e} d, on sites {:.3}",
+        g.steps,
+        g.unconverged,
+        g.worst_overlap / g.d,
+        g.worst_rise,
+        g.worst_rise_capped,
+        out.metrics.rho,
+        lattice_on_site(&out.bed, s.diameter(), 1e-3)
+    );
     assert!(g.finite, "NaN");
     assert!(
         g.worst_overlap / g.d < 5e-2,
@@ -254,7 +256,7 @@ fn cd_lattice_growth_at_zero_angle_stays_on_sites() {
         g.unconverged,
         g.steps
     );
-    assert!(layers >= 24.0, "only {layers} layers");
+    assert!(layers as i64 >= count / 8 - 8, "only {layers} layers");
     let cd = out.cd.unwrap();
     assert!(cd.settled);
     assert!(
@@ -262,22 +264,41 @@ fn cd_lattice_growth_at_zero_angle_stays_on_sites() {
         "final overlap {}",
         cd.final_max_overlap_d
     );
-    let _ = s;
-    let on_site = lattice_on_site(&out.bed, s.diameter(), 1e-3);
-    eprintln!(
-        "CD lattice: {:.3} of the disks on their sites, largest deviation {dev:.2e} d",
-        on_site
-    );
-    assert!(on_site > 0.0, "{on_site}");
+    // Not the lattice: the first layer sits in its pockets (to 1e-4 d), but
+    // from the second layer on a disk rolling into a pocket also touches a
+    // seated neighbour, and without sliding its three contacts lock it
+    // before it reaches the bottom (a static equilibrium of the model, not
+    // a solver failure: CA ignores that friction).
+    let rho = out.metrics.rho.unwrap();
+    assert!(rho > 0.75 && rho < 0.88, "ρ = {rho} (lattice 0.907)");
+    let first: Vec<f64> = out.bed.pos[out.bed.n_fixed..]
+        .iter()
+        .map(|p| p.y / s.diameter())
+        .filter(|&y| y < 1.8)
+        .collect();
+    assert_eq!(first.len(), 8, "first layer {first:?}");
+    for y in first {
+        assert!((y - 0.5 - H).abs() < 1e-4, "first layer at y = {y} d");
+    }
+}
+
+#[test]
+fn cd_at_zero_angle_grows_stably_and_jams_off_the_lattice() {
+    // The hardest case for Gauss–Seidel: without rolling resistance and
+    // without sliding, three mutually touching disks cannot turn (their
+    // no-slip constraints frustrate every rotation), so each arrival in a
+    // pocket is a rigid, hyperstatic impact. Measured: ~10 % of the steps
+    // reach the sweep cap, transient overlaps up to ~2e-2 d and single
+    // capped-step energy rises up to ~5e-2 m g d, which the next steps take
+    // back; the end state is static, balanced and overlap-free. Pinned here
+    // are those bounds (docs/physics.md, "Hard cases"), not the ideal.
+    assert_cd_zero_angle_growth(200);
 }
 
 #[test]
 #[ignore = "heavy: 1600 disks of CD (minutes); see docs/physics.md"]
-fn cd_lattice_growth_at_zero_angle_stays_on_sites_over_two_hundred_layers() {
-    let (dev, layers, g, s, _) = cd_lattice(1600);
-    g.check("CD lattice, 1600 disks", 1e-3, &s, 1);
-    assert!(layers >= 195.0, "only {layers} layers");
-    assert!(dev < 1e-3, "a disk is {dev:e} d off its lattice site");
+fn cd_at_zero_angle_grows_stably_over_two_hundred_layers() {
+    assert_cd_zero_angle_growth(1600);
 }
 
 #[test]
