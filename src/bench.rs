@@ -480,7 +480,7 @@ fn pareto(path: &Path, rows: &[AccRow], ref_cpu: f64, floor: f64) -> Result<()> 
 fn ca_scaling(size: &Size, out: &Path, md: &mut String) -> Result<()> {
     let _ = writeln!(
         md,
-        "## CA: cost per disk\n\nMedian CPU time of a whole CA deposition over repeats, per \
+        "\n## CA: cost per disk\n\nMedian CPU time of a whole CA deposition over repeats, per \
          disk. Two shapes: a fixed 32 d box (the bed grows tall) and a box widened with N \
          (32 d per 1000 disks, so the bed keeps the height of a 1000-disk bed).\n\n\
          | N | box | θc | CPU (s) | ns / disk | relaxation steps / disk |\n|---|---|---|---|---|---|"
@@ -561,7 +561,7 @@ fn cd_step_cost(n: i64, steps: u32) -> Result<(f64, CdStats)> {
 fn cd_scaling(size: &Size, out: &Path, md: &mut String) -> Result<()> {
     let _ = writeln!(
         md,
-        "## CD: cost against N and box width\n\nFull CD depositions (θc = 40°, width 32 d, \
+        "\n## CD: cost against N and box width\n\nFull CD depositions (θc = 40°, width 32 d, \
          defaults):\n\n| N | CPU (s) | steps | steps / disk | sweeps / step | contacts | visits / \
          sweep | ns / visit | CPU / step (ms) |\n|---|---|---|---|---|---|---|---|---|"
     );
@@ -673,7 +673,7 @@ fn effects(size: &Size, out: &Path, md: &mut String) -> Result<()> {
     use cd::law::Law;
     let _ = writeln!(
         md,
-        "## Effects: what each costs\n\nThe local problem of one contact, by the law a scene's \
+        "\n## Effects: what each costs\n\nThe local problem of one contact, by the law a scene's \
          `[effects]` compose (median over batches of 204 800 solves; restitution is not in the \
          local solve but in the normal target, one relative velocity per contact per step):\n\n| law | rows solved | ns / \
          solve |\n|---|---|---|"
