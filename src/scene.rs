@@ -136,6 +136,12 @@ pub struct CdSpec {
     pub shuffle: bool,
     /// Alert distance of contact detection, in diameters.
     pub alert_d: f64,
+    /// Experimental: every 50 sweeps of a step Gauss–Seidel has not solved,
+    /// a conjugate-gradient solve of the rows its statuses hold as
+    /// equalities, kept if its impulses stay admissible. Holds rigid chains and
+    /// a CA packing at θc = 90° that Gauss–Seidel alone lets topple; makes
+    /// depositions slower and different (docs/physics.md), so off.
+    pub krylov: bool,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -207,6 +213,7 @@ impl Default for CdSpec {
             relaxation: 0.8,
             shuffle: false,
             alert_d: 0.1,
+            krylov: false,
         }
     }
 }

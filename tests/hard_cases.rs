@@ -346,8 +346,9 @@ fn leaning_chain(s: &Scene, n: usize, lean_deg: f64) -> Bed {
 
 /// A 30-disk chain leaning at 20° at θc = 90°, settled for `seconds`:
 /// returns how far any disk moved (d), the guard and the solver's stats.
-fn rigid_leaning_chain(seconds: f64) -> (f64, Guard, CdStats, Scene) {
-    let s = cd_scene(90.0, SubstrateKind::Floor, 32.0);
+fn rigid_leaning_chain(seconds: f64, krylov: bool) -> (f64, Guard, CdStats, Scene) {
+    let mut s = cd_scene(90.0, SubstrateKind::Floor, 32.0);
+    s.cd.krylov = krylov;
     let mut bed = leaning_chain(&s, 30, 20.0);
     let before = bed.pos.clone();
     let mut g = Guard::new(&s);
@@ -369,21 +370,28 @@ fn a_rigid_leaning_chain_stays_numerically_stable_and_reports_its_law_residual()
     // 100 000 sweeps), and the chain topples slowly. Pinned: the run stays
     // stable (finite, no overlap, no energy gain), and the law residual that
     // CdStats reports shows the violation the stopping rule misses.
-    let (moved, g, stats, s) = rigid_leaning_chain(0.3);
+    let (moved, g, stats, s) = rigid_leaning_chain(0.3, false);
     g.check("leaning chain at 90°", 5e-3, &s, 30);
     assert!(
         stats.max_law_residual > 10.0 * s.cd.tolerance,
-        "law residual {} would mean the chain is solved: un-ignore the test below",
+        "law residual {} would mean Gauss–Seidel alone solves the chain",
         stats.max_law_residual
     );
     eprintln!("rigid leaning chain: moved {moved:.2} d in 0.3 s (it must not)");
 }
 
 #[test]
-#[ignore = "fails today: Gauss–Seidel cannot hold a 30-disk rigid chain (issue #4, docs/physics.md)"]
-fn a_rigid_leaning_chain_stands() {
-    let (moved, _, _, _) = rigid_leaning_chain(0.5);
+fn a_rigid_leaning_chain_stands_with_the_krylov_step() {
+    // The experimental `cd.krylov` step solves the chain's stick rows
+    // together by conjugate gradients: the chain stands.
+    let (moved, g, stats, s) = rigid_leaning_chain(0.5, true);
+    g.check("leaning chain at 90°, krylov", 1e-4, &s, 30);
     assert!(moved < 1e-3, "the rigid chain moved {moved} d");
+    assert!(
+        stats.max_law_residual < 1e-2,
+        "law residual {}",
+        stats.max_law_residual
+    );
 }
 
 #[test]
@@ -557,24 +565,32 @@ fn the_smallest_and_largest_time_steps_stay_stable() {
     assert!(s.validate().unwrap_err().to_string().contains("cd.dt"));
 }
 
-#[test]
-#[ignore = "fails today: Gauss–Seidel cannot hold rigid trees (issue #4, docs/physics.md)"]
-fn a_ca_packing_at_ninety_degrees_is_static_under_contact_dynamics() {
-    // At θc = 90° nothing can roll or slide and every CA disk rests with a
-    // positive normal force, so the CA packing is statically admissible and
-    // relaxing it by CD must move nothing. Measured today (150 disks, 16 d,
-    // seeds 0–2): ρ rises from 0.394 to 0.436 and CD deposition gives 0.457,
-    // which makes the CD–CA gap at high θc largely numerical.
+/// Largest displacement (d) of a CA packing at θc = 90° relaxed by CD.
+fn ca_relax_at_ninety(krylov: bool) -> f64 {
     let mut s = Scene::default();
     s.method = Method::CaRelax;
     s.theta_c_deg = 90.0;
     s.disks.count = 150;
     s.box_.width_d = 16.0;
-    let out = run(&s, &mut ()).unwrap();
-    let r = out.relax.unwrap();
-    assert!(
-        r.max_displacement_d < 1e-2,
-        "moved {} d",
-        r.max_displacement_d
-    );
+    s.cd.krylov = krylov;
+    run(&s, &mut ()).unwrap().relax.unwrap().max_displacement_d
+}
+
+#[test]
+fn a_ca_packing_at_ninety_degrees_is_static_with_the_krylov_step() {
+    let moved = ca_relax_at_ninety(true);
+    assert!(moved < 1e-2, "moved {moved} d");
+}
+
+#[test]
+#[ignore = "fails today: Gauss–Seidel alone cannot hold rigid trees (issue #4, docs/physics.md)"]
+fn a_ca_packing_at_ninety_degrees_is_static_under_contact_dynamics() {
+    // At θc = 90° nothing can roll or slide and every CA disk rests with a
+    // positive normal force, so the CA packing is statically admissible and
+    // relaxing it by CD must move nothing. Measured with Gauss–Seidel alone
+    // (150 disks, 16 d, seeds 0–2): ρ rises from 0.394 to 0.436 and CD
+    // deposition gives 0.457, which makes the CD–CA gap at high θc largely
+    // numerical.
+    let moved = ca_relax_at_ninety(false);
+    assert!(moved < 1e-2, "moved {moved} d");
 }

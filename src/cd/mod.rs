@@ -20,6 +20,7 @@
 //! Methods Appl. Mech. Eng. 177, 235 (1999); the rolling law of Bratberg,
 //! Radjai & Hansen, PRE 66, 031303 (2002), Eq. (6).
 
+mod krylov;
 pub mod law;
 
 use crate::bed::{Bed, Other};
@@ -69,6 +70,9 @@ pub struct CdParams {
     pub law: Law,
     /// Reference impulse `m g dt` of one disk (kg·m/s).
     pub impulse_scale: f64,
+    /// Conjugate-gradient steps on the stick set every 50 sweeps of a step
+    /// Gauss–Seidel has not solved (see `krylov.rs`).
+    pub krylov: bool,
     /// A gap below this (1e-6 d) is a touching contact even if it carried
     /// nothing yet: disks placed in contact (a CA packing, a built column)
     /// have gaps of ±1e-17 m from rounding and must keep their friction.
@@ -106,6 +110,7 @@ impl CdParams {
             },
             impulse_scale: mass * c.gravity * c.dt,
             touching: 1e-6 * scene.diameter(),
+            krylov: c.krylov,
         }
     }
 }
@@ -284,6 +289,9 @@ pub struct Solver {
     best: Snapshot,
     /// Closed or closing contacts of each body in the current step.
     held: Vec<u32>,
+    /// Scratch body velocity changes of the CG step.
+    dv: Vec<DVec2>,
+    dw: Vec<f64>,
     rng: TieBreak,
     views: Vec<CdContactView>,
     pub step_index: u64,
@@ -310,6 +318,8 @@ impl Solver {
             omega_prev: Vec::new(),
             best: Snapshot::default(),
             held: Vec::new(),
+            dv: Vec::new(),
+            dw: Vec::new(),
             rng: TieBreak::new(scene.seed() ^ 0x005e_ed0f_c0de),
             views: Vec::new(),
             step_index: 0,
@@ -608,6 +618,14 @@ impl Solver {
         self.hot_next.resize(nb, false);
         while sweeps < self.params.max_sweeps {
             sweeps += 1;
+            if self.params.krylov && sweeps % 50 == 1 && sweeps > 1 {
+                // Gauss–Seidel is slow here: solve the equality rows of its
+                // current statuses together (see `krylov`), then go on.
+                let n = self.contacts.len();
+                if self.stick_solve(3 * n + 10, 0.1 * self.params.tolerance * vscale) {
+                    self.hot.fill(true);
+                }
+            }
             if self.params.shuffle {
                 for i in (1..nc).rev() {
                     let j = self.rng.index(i + 1);
