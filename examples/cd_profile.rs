@@ -73,6 +73,9 @@ fn main() -> anyhow::Result<()> {
     if let Ok(v) = std::env::var("SEED") {
         s.release.seed = v.parse()?;
     }
+    if std::env::var_os("KRYLOV").is_some() {
+        s.cd.krylov = true;
+    }
     if let Ok(v) = std::env::var("TOL") {
         s.cd.tolerance = v.parse()?;
     }

@@ -138,7 +138,8 @@ pub struct CdSpec {
     pub alert_d: f64,
     /// Experimental: every 50 sweeps of a step Gauss–Seidel has not solved,
     /// a conjugate-gradient solve of the rows its statuses hold as
-    /// equalities, kept if its impulses stay admissible. Holds rigid chains and
+    /// equalities, kept if its impulses stay admissible (no more in that
+    /// step once one is not). Holds rigid chains and
     /// a CA packing at θc = 90° that Gauss–Seidel alone lets topple; makes
     /// depositions slower and different (docs/physics.md), so off.
     pub krylov: bool,

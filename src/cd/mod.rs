@@ -71,7 +71,7 @@ pub struct CdParams {
     /// Reference impulse `m g dt` of one disk (kg·m/s).
     pub impulse_scale: f64,
     /// Conjugate-gradient steps on the stick set every 50 sweeps of a step
-    /// Gauss–Seidel has not solved (see `krylov.rs`).
+    /// Gauss–Seidel has not solved, until one is rejected (see `krylov.rs`).
     pub krylov: bool,
     /// A gap below this (1e-6 d) is a touching contact even if it carried
     /// nothing yet: disks placed in contact (a CA packing, a built column)
@@ -616,14 +616,19 @@ impl Solver {
         self.hot.resize(nb, true);
         self.hot_next.clear();
         self.hot_next.resize(nb, false);
+        let mut krylov_on = self.params.krylov;
         while sweeps < self.params.max_sweeps {
             sweeps += 1;
-            if self.params.krylov && sweeps % 50 == 1 && sweeps > 1 {
+            if krylov_on && sweeps % 50 == 1 && sweeps > 1 {
                 // Gauss–Seidel is slow here: solve the equality rows of its
-                // current statuses together (see `krylov`), then go on.
+                // current statuses together (see `krylov`), then go on; after
+                // a rejected solve, not again in this step (a 300-disk
+                // deposition: 521 s with retries, 88 s without, 9 s off).
                 let n = self.contacts.len();
                 if self.stick_solve(3 * n + 10, 0.1 * self.params.tolerance * vscale) {
                     self.hot.fill(true);
+                } else {
+                    krylov_on = false;
                 }
             }
             if self.params.shuffle {
