@@ -32,14 +32,7 @@ impl Solver {
         self.dw.clear();
         self.dw.resize(self.v.len(), 0.0);
         for (c, d) in self.contacts.iter().zip(x) {
-            let a = c.a as usize;
-            let p = c.n * d[0] + c.t * d[1];
-            self.dv[a] += p * self.inv_m[a];
-            self.dw[a] += (c.ra * d[1] + d[2]) * self.inv_i[a];
-            if let Other::Body(j) = c.b {
-                self.dv[j] -= p * self.inv_m[j];
-                self.dw[j] += (c.rb * d[1] - d[2]) * self.inv_i[j];
-            }
+            super::push_impulse(&mut self.dv, &mut self.dw, &self.inv_m, &self.inv_i, c, *d);
         }
     }
 

@@ -154,6 +154,28 @@ impl Contact {
     }
 }
 
+/// Adds to the body velocities `v`, `omega` the change an impulse change
+/// `d = (Rn, Rt, M)` at contact `c` makes: `Rn n + Rt t` and torque
+/// `ra Rt + M` on a, the opposite force and torque `rb Rt − M` on b.
+#[inline]
+fn push_impulse(
+    v: &mut [DVec2],
+    omega: &mut [f64],
+    inv_m: &[f64],
+    inv_i: &[f64],
+    c: &Contact,
+    d: [f64; 3],
+) {
+    let a = c.a as usize;
+    let p = c.n * d[0] + c.t * d[1];
+    v[a] += p * inv_m[a];
+    omega[a] += (c.ra * d[1] + d[2]) * inv_i[a];
+    if let Other::Body(j) = c.b {
+        v[j] -= p * inv_m[j];
+        omega[j] += (c.rb * d[1] - d[2]) * inv_i[j];
+    }
+}
+
 /// A copy of the solver's iterate: velocities and contact impulses.
 #[derive(Default)]
 struct Snapshot {
@@ -483,14 +505,7 @@ impl Solver {
 
     #[inline]
     fn apply(&mut self, c: &Contact, d: [f64; 3]) {
-        let a = c.a as usize;
-        let p = c.n * d[0] + c.t * d[1];
-        self.v[a] += p * self.inv_m[a];
-        self.omega[a] += (c.ra * d[1] + d[2]) * self.inv_i[a];
-        if let Other::Body(j) = c.b {
-            self.v[j] -= p * self.inv_m[j];
-            self.omega[j] += (c.rb * d[1] - d[2]) * self.inv_i[j];
-        }
+        push_impulse(&mut self.v, &mut self.omega, &self.inv_m, &self.inv_i, c, d);
     }
 
     fn prepare(&mut self) {
@@ -713,13 +728,7 @@ impl Solver {
                 if d == [0.0; 3] {
                     continue;
                 }
-                let p = c.n * d[0] + c.t * d[1];
-                v[a] += p * inv_m[a];
-                omega[a] += (c.ra * d[1] + d[2]) * inv_i[a];
-                if j != usize::MAX {
-                    v[j] -= p * inv_m[j];
-                    omega[j] += (c.rb * d[1] - d[2]) * inv_i[j];
-                }
+                push_impulse(v, omega, inv_m, inv_i, c, d);
                 let dm = d[2] / c.r_roll;
                 if d[0] * d[0] + d[1] * d[1] + dm * dm > wake2 {
                     any = true;
