@@ -9,12 +9,17 @@
 //!    Newton target from the velocity at the start of the step (the impact
 //!    velocity);
 //! 3. `free_velocities`: gravity, then the velocity barrier `|v| ≤ vmax`;
-//! 4. `warm_start`: last step's impulses of the same contacts, applied;
-//! 5. `solve`: Gauss–Seidel sweeps until the largest change of a body
+//! 4. `warm_start`: last step's impulses of the same contacts, applied
+//!    (those contacts are *closed*);
+//! 5. `frictions`: which contacts carry friction in this step (closed ones,
+//!    and closing ones whose moving body has no other contact);
+//! 6. `solve`: Gauss–Seidel sweeps until the largest change of a body
 //!    velocity over a sweep is below `tolerance · g dt` (or the quadratic
-//!    mean, by choice; see [`Norm`]), or the sweep cap;
-//! 6. `integrate`: `x += dt v`, `φ += dt ω` (Moreau–Jean, θ = 1);
-//! 7. `store_impulses` for the next warm start.
+//!    mean, by choice; see [`Norm`]), or the sweep cap, where the step ends
+//!    at its best iterate; optionally with conjugate-gradient steps on the
+//!    stick set (`krylov`); then the law residual is measured;
+//! 7. `integrate`: `x += dt v`, `φ += dt ω` (Moreau–Jean, θ = 1);
+//! 8. `store_impulses` for the next warm start.
 //!
 //! References: J. J. Moreau, Eur. J. Mech. A 13, 93 (1994); M. Jean, Comput.
 //! Methods Appl. Mech. Eng. 177, 235 (1999); the rolling law of Bratberg,
