@@ -643,7 +643,7 @@ impl Solver {
                 // Gauss–Seidel is slow here: solve the equality rows of its
                 // current statuses together (see `krylov`), then go on; after
                 // a rejected solve, not again in this step (a 300-disk
-                // deposition: 521 s with retries, 88 s without, 9 s off).
+                // deposition: 521 s with retries, 88 s without, 21 s off).
                 let n = self.contacts.len();
                 if self.stick_solve(3 * n + 10, 0.1 * self.params.tolerance * vscale) {
                     self.hot.fill(true);
