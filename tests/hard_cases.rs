@@ -296,7 +296,7 @@ fn cd_at_zero_angle_grows_stably_and_jams_off_the_lattice() {
 }
 
 #[test]
-#[ignore = "heavy: 1600 disks of CD (minutes); see docs/physics.md"]
+#[ignore = "heavy: 1600 disks of CD, more than 25 minutes; see docs/physics.md"]
 fn cd_at_zero_angle_grows_stably_over_two_hundred_layers() {
     assert_cd_zero_angle_growth(1600);
 }
