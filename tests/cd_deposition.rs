@@ -1,6 +1,8 @@
 //! Contact-dynamics runs as a whole: every run ends static, balanced, without
 //! overlap or NaN; no energy is created; the paper's comparisons with CA.
 
+mod common;
+use common::assert_cd_end_state;
 use glam::DVec2;
 use granrec::bed::Bed;
 use granrec::cd::{CdStats, Solver, settle};
@@ -8,46 +10,8 @@ use granrec::deposition::run;
 use granrec::observer::{CdStepView, Observer};
 use granrec::scene::{Method, Scene, SubstrateKind};
 
-/// The end state every CD run must reach (SPEC; docs/physics.md). The force
-/// and torque residuals are those of the last step's impulses against the
-/// weight: at rest the velocity change per step is below the solver tolerance
-/// (1e-5 g dt) plus the rest speed's share, so 1e-2 m g is a loose bound that
-/// a wrong law (a missing rolling torque, a lost impulse) exceeds by far.
 fn assert_final_state(what: &str, out: &granrec::deposition::RunOutput, s: &Scene) {
-    let cd = out.cd.as_ref().expect("a CD run");
-    assert!(
-        out.bed.pos.iter().all(|p| p.is_finite()),
-        "{what}: NaN position"
-    );
-    // `settled` (10 quiet steps in a row) can miss by a noisy step; what must
-    // hold is the end state itself.
-    assert!(
-        cd.final_force_imbalance < 1e-2,
-        "{what}: force imbalance {} m g",
-        cd.final_force_imbalance
-    );
-    assert!(
-        cd.final_torque_imbalance < 1e-2,
-        "{what}: torque imbalance {} m g r",
-        cd.final_torque_imbalance
-    );
-    assert!(
-        cd.final_max_overlap_d < 1e-3,
-        "{what}: overlap {} d",
-        cd.final_max_overlap_d
-    );
-    assert!(
-        cd.final_max_speed < s.release.rest_speed,
-        "{what}: still moving at {}",
-        cd.final_max_speed
-    );
-    let m = s.disks.density * std::f64::consts::PI * s.radius().powi(2);
-    let ke_rest = 0.5 * m * s.release.rest_speed.powi(2) * out.bed.n_deposited() as f64;
-    assert!(
-        cd.final_kinetic_energy < ke_rest,
-        "{what}: kinetic energy {}",
-        cd.final_kinetic_energy
-    );
+    assert_cd_end_state(what, out, s, 1e-2);
 }
 
 fn small(method: Method, tc: f64, n: i64, seed: i64) -> Scene {

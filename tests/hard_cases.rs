@@ -6,6 +6,8 @@
 //! bed is `a_hundred_thousand_disk_bed_keeps_every_invariant` in
 //! tests/ca_invariants.rs.
 
+mod common;
+use common::assert_cd_end_state;
 use glam::DVec2;
 use granrec::bed::{Bed, Other};
 use granrec::cd::{CdStats, Solver, settle};
@@ -539,21 +541,8 @@ fn the_smallest_and_largest_time_steps_stay_stable() {
         let mut guard = Guard::new(&s);
         let out = run(&s, &mut guard).unwrap();
         guard.check(&format!("dt = {dt}"), 5e-2, &s, 1);
-        let cd = out.cd.unwrap();
-        assert!(
-            cd.final_max_overlap_d < 1e-3,
-            "dt {dt}: overlap {}",
-            cd.final_max_overlap_d
-        );
-        assert!(
-            cd.final_max_speed < s.release.rest_speed,
-            "dt {dt}: still moving"
-        );
-        assert!(
-            cd.final_force_imbalance < 2e-2,
-            "dt {dt}: imbalance {}",
-            cd.final_force_imbalance
-        );
+        // Static, balanced (force to 2e-2 m g), overlap-free, finite.
+        assert_cd_end_state(&format!("dt = {dt}"), &out, &s, 2e-2);
     }
     // Beyond either rule the scene is refused with a one-line reason.
     let mut s = Scene::default();

@@ -59,6 +59,16 @@ impl Law {
     pub fn has_rolling_row(&self) -> bool {
         self.mu_r > 0.0
     }
+
+    /// The same law without friction (no tangential, no rolling row): the
+    /// law of a contact in the step in which it closes (`Solver::frictions`).
+    pub fn frictionless(&self) -> Law {
+        Law {
+            mu_s: 0.0,
+            mu_r: 0.0,
+            restitution: self.restitution,
+        }
+    }
 }
 
 /// Solution of one local problem.

@@ -549,6 +549,9 @@ impl Solver {
     /// pocket), and a disk dropped exactly into a pocket rested 1.3e-3 d off
     /// centre. Making every closing contact frictionless instead raised ρ at
     /// θc = 40° by 0.034 (four seeds, 300 disks): each landing slid a step.
+    /// Not "a gap below a threshold" either: a disk rolling over another at
+    /// v opens its contact by (v dt)²/2d a step (4e-3 d at the barrier) and
+    /// must keep its friction.
     fn frictions(&mut self) {
         let dt = self.params.dt;
         self.held.clear();
@@ -600,22 +603,8 @@ impl Solver {
         self.order.clear();
         self.order.extend(0..nc as u32);
         let law = self.params.law;
-        // A contact that closes during the step (open, and carrying nothing
-        // in the last step) only stops the approach: its friction acts from
-        // the next step on. With friction at a distance, two closing contacts
-        // of one disk ask for exact closure of both gaps and no slip at both
-        // (four conditions on three velocities), which has no solution:
-        // measured, a disk rolling into a pocket at θc = 0 ran 1000 sweeps to
-        // a residual of 0.34 g·dt and overlapped its supports by 3e-3 d, and a
-        // disk landing exactly in a pocket came to rest 1.3e-3 d off centre.
-        // Not "gap below a threshold": a disk rolling over another at v opens
-        // its contact by (v dt)²/2d a step (4e-3 d at the barrier) and must
-        // keep its friction.
-        let closing = Law {
-            mu_s: 0.0,
-            mu_r: 0.0,
-            restitution: law.restitution,
-        };
+        // Contacts without friction in this step: see `frictions`.
+        let closing = law.frictionless();
         let scale = self.params.impulse_scale;
         let vscale = self.params.gravity * self.params.dt;
         let mut residual = f64::INFINITY;
@@ -800,11 +789,7 @@ impl Solver {
     /// (4× the time), so it is measured and reported instead.
     pub(crate) fn law_residual(&self) -> f64 {
         let law = &self.params.law;
-        let closing = &Law {
-            mu_s: 0.0,
-            mu_r: 0.0,
-            restitution: law.restitution,
-        };
+        let closing = &law.frictionless();
         let mut worst: f64 = 0.0;
         for c in &self.contacts {
             let [un, ut, wr] = self.local_velocity(c);
