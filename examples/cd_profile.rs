@@ -74,7 +74,7 @@ fn main() -> anyhow::Result<()> {
         s.release.seed = v.parse()?;
     }
     if std::env::var_os("KRYLOV").is_some() {
-        s.cd.krylov = true;
+        s.cd.krylov = Some(true);
     }
     if let Ok(v) = std::env::var("TOL") {
         s.cd.tolerance = v.parse()?;

@@ -27,4 +27,5 @@ pub mod record;
 pub mod release;
 pub mod report;
 pub mod scene;
+pub mod statics;
 pub mod sweep;

@@ -136,13 +136,16 @@ pub struct CdSpec {
     pub shuffle: bool,
     /// Alert distance of contact detection, in diameters.
     pub alert_d: f64,
-    /// Experimental: every 50 sweeps of a step Gauss–Seidel has not solved,
-    /// a conjugate-gradient solve of the rows its statuses hold as
-    /// equalities, kept if its impulses stay admissible (no more in that
-    /// step once one is not). Holds rigid chains and
-    /// a CA packing at θc = 90° that Gauss–Seidel alone lets topple; makes
-    /// depositions slower and different (docs/physics.md), so off.
-    pub krylov: bool,
+    /// Conjugate-gradient steps: every 50 sweeps of a step Gauss–Seidel has
+    /// not solved, a CG solve of the rows its statuses hold as equalities,
+    /// applied up to the first bound it meets (no more in that step once
+    /// less than a tenth of one could be applied). Unset (the default):
+    /// on where the rolling law is stiff, `μr ≥ tan 70°`, where it holds
+    /// rigid chains and CA packings that Gauss–Seidel alone lets topple and
+    /// costs less; off below, where it costs up to 1.7× more
+    /// (docs/physics.md, "Krylov steps").
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub krylov: Option<bool>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -214,7 +217,7 @@ impl Default for CdSpec {
             relaxation: 0.8,
             shuffle: false,
             alert_d: 0.1,
-            krylov: false,
+            krylov: None,
         }
     }
 }

@@ -350,7 +350,7 @@ fn leaning_chain(s: &Scene, n: usize, lean_deg: f64) -> Bed {
 /// returns how far any disk moved (d), the guard and the solver's stats.
 fn rigid_leaning_chain(seconds: f64, krylov: bool) -> (f64, Guard, CdStats, Scene) {
     let mut s = cd_scene(90.0, SubstrateKind::Floor, 32.0);
-    s.cd.krylov = krylov;
+    s.cd.krylov = Some(krylov);
     let mut bed = leaning_chain(&s, 30, 20.0);
     let before = bed.pos.clone();
     let mut g = Guard::new(&s);
@@ -555,7 +555,7 @@ fn the_smallest_and_largest_time_steps_stay_stable() {
 }
 
 /// Largest displacement (d) of a CA packing at θc = 90° relaxed by CD.
-fn ca_relax_at_ninety(krylov: bool) -> f64 {
+fn ca_relax_at_ninety(krylov: Option<bool>) -> f64 {
     let mut s = Scene::default();
     s.method = Method::CaRelax;
     s.theta_c_deg = 90.0;
@@ -566,20 +566,22 @@ fn ca_relax_at_ninety(krylov: bool) -> f64 {
 }
 
 #[test]
-fn a_ca_packing_at_ninety_degrees_is_static_with_the_krylov_step() {
-    let moved = ca_relax_at_ninety(true);
+fn a_ca_packing_at_ninety_degrees_is_static_under_contact_dynamics() {
+    // At θc = 90° nothing can roll or slide and every CA disk rests with a
+    // positive normal force, so the CA packing is statically admissible
+    // (tests/statics.rs) and relaxing it by CD must move nothing. With the
+    // default solver (conjugate-gradient steps on at this θc) it stays.
+    let moved = ca_relax_at_ninety(None);
     assert!(moved < 1e-2, "moved {moved} d");
 }
 
 #[test]
-#[ignore = "fails today: Gauss–Seidel alone cannot hold rigid trees (issue #4, docs/physics.md)"]
-fn a_ca_packing_at_ninety_degrees_is_static_under_contact_dynamics() {
-    // At θc = 90° nothing can roll or slide and every CA disk rests with a
-    // positive normal force, so the CA packing is statically admissible and
-    // relaxing it by CD must move nothing. Measured with Gauss–Seidel alone
-    // (150 disks, 16 d, seeds 0–2): ρ rises from 0.394 to 0.436 and CD
-    // deposition gives 0.457, which makes the CD–CA gap at high θc largely
-    // numerical.
-    let moved = ca_relax_at_ninety(false);
-    assert!(moved < 1e-2, "moved {moved} d");
+fn gauss_seidel_alone_lets_a_static_ca_packing_at_ninety_degrees_move() {
+    // Why the conjugate-gradient steps are on at high θc: Gauss–Seidel
+    // alone cannot hold the rigid trees (measured, 150 disks, 16 d, seeds
+    // 0–2: ρ 0.394 → 0.436, CD deposition 0.457). Pinned so that a change
+    // that makes Gauss–Seidel alone hold them is noticed and the default
+    // revisited.
+    let moved = ca_relax_at_ninety(Some(false));
+    assert!(moved > 0.1, "Gauss–Seidel alone moved only {moved} d");
 }

@@ -6,9 +6,15 @@
 //! Why: Gauss–Seidel needs ~n² sweeps to carry a correction along an
 //! n-contact chain (57 188 sweeps for a 200-disk column from cold); CG on
 //! the same symmetric positive semi-definite Delassus operator needs
-//! ~n iterations. The statuses still come from Gauss–Seidel, and a CG step
-//! whose impulses leave the admissible set (a normal impulse below zero, a
-//! rolling torque above its bound) is discarded, so the step can only help.
+//! ~n iterations. The statuses still come from Gauss–Seidel. Of the CG step
+//! only the part up to the first bound it meets (a normal impulse reaching
+//! zero, a torque reaching its rolling bound) is applied, so the impulses
+//! stay admissible and Gauss–Seidel goes on from a better iterate; the
+//! statuses that bound changes are Gauss–Seidel's to update. (Discarding a
+//! step that left the admissible set instead, as the first version did,
+//! threw away nine solves in ten at θc = 40°, and at θc = 90° left CD beds
+//! 0.031 denser than CA over four seeds; with the partial step the gap at
+//! 90° is 0.000 ± 0.005.)
 
 use super::{Contact, Solver};
 use crate::bed::Other;
@@ -20,6 +26,13 @@ fn rows(c: &Contact, rolling_row: bool) -> [bool; 3] {
     match c.status {
         ContactStatus::Stick if c.frictional => [true, true, rolling_row],
         ContactStatus::Rolling if c.frictional => [true, true, false],
+        // A contact without friction in this step (`Solver::frictions`) that
+        // carries load: its normal row only.
+        ContactStatus::Stick | ContactStatus::Rolling | ContactStatus::Sliding
+            if !c.frictional && c.r[0] > 0.0 =>
+        {
+            [true, false, false]
+        }
         _ => [false; 3],
     }
 }
@@ -56,27 +69,33 @@ impl Solver {
         }
     }
 
-    /// One CG solve of the equality rows; keeps it if the impulses stay
-    /// admissible. Returns whether it was kept.
-    pub(super) fn stick_solve(&mut self, max_iter: usize, tol_v: f64) -> bool {
+    /// One CG solve of the equality rows, applied up to the first bound it
+    /// meets. Returns the fraction `α ∈ [0, 1]` of it that was applied.
+    pub(super) fn stick_solve(&mut self, max_iter: usize, tol_v: f64) -> f64 {
         let rolling_row = self.params.law.has_rolling_row();
         let mask: Vec<[bool; 3]> = self.contacts.iter().map(|c| rows(c, rolling_row)).collect();
         let n_rows: usize = mask.iter().map(|m| m.iter().filter(|&&b| b).count()).sum();
         if n_rows == 0 {
-            return false;
+            return 0.0;
         }
-        // Residual: target minus current local velocity on the rows.
+        // Residual: minus the current relative velocity on the rows. The
+        // target is zero relative motion, not the normal rows' gap targets
+        // `un_min`: a held network has more rows than its bodies have
+        // degrees of freedom, and the push-out of overlaps of 1e-6 d then
+        // lies outside the operator's range; CG on such a system diverged
+        // along the self-stress directions (impulses of 1e22 after 200
+        // iterations, measured). Zero motion is always in the range; the gap
+        // targets, small and local, stay with Gauss–Seidel.
         let mut r: Vec<[f64; 3]> = self
             .contacts
             .iter()
             .zip(&mask)
             .map(|(c, m)| {
                 let u = self.local_velocity(c);
-                let want = [c.un_min, 0.0, 0.0];
                 let mut o = [0.0; 3];
                 for k in 0..3 {
                     if m[k] {
-                        o[k] = want[k] - u[k];
+                        o[k] = -u[k];
                     }
                 }
                 o
@@ -144,29 +163,38 @@ impl Solver {
                 }
             }
         }
-        // Admissible? Normal impulses stay non-negative and stick torques
-        // within the rolling bound; rolling torques follow their normal
-        // impulse. Otherwise the step is discarded (projecting it onto the
-        // admissible set instead let a CA packing at θc = 90° move by 2.3 d).
+        // The longest admissible part of the CG step: the current impulses
+        // are admissible and the admissible set is convex, so every point
+        // of the segment up to the first blocking bound is too, and the
+        // stick-set energy falls monotonically along it (CG's end point is
+        // its minimum over the Krylov space).
         let law = self.params.law;
-        for (k, d) in x.iter_mut().enumerate() {
+        let mut alpha: f64 = 1.0;
+        for (k, d) in x.iter().enumerate() {
             let c = &self.contacts[k];
             if d == &[0.0; 3] {
                 continue;
             }
-            let rn = c.r[0] + d[0];
-            if rn < 0.0 {
-                return false;
+            if d[0] < 0.0 {
+                alpha = alpha.min(c.r[0] / -d[0]);
             }
             let bm = law.mu_r * c.r_roll;
-            if c.status == ContactStatus::Rolling && rolling_row && bm.is_finite() {
-                d[2] = bm * d[0] * c.r[2].signum();
-            } else if rolling_row && bm.is_finite() && (c.r[2] + d[2]).abs() > bm * rn {
-                return false;
+            if rolling_row && bm.is_finite() {
+                // |M + α dM| ≤ bm (Rn + α dRn), both sides.
+                for s in [1.0, -1.0] {
+                    let slack = bm * c.r[0] - s * c.r[2];
+                    let rate = s * d[2] - bm * d[0];
+                    if rate > 0.0 {
+                        alpha = alpha.min((slack / rate).max(0.0));
+                    }
+                }
             }
         }
-        self.apply_all(&x, 1.0);
-        true
+        let alpha = alpha.clamp(0.0, 1.0);
+        if alpha > 0.0 {
+            self.apply_all(&x, alpha);
+        }
+        alpha
     }
 
     /// Adds `sign · x` to the impulses and the body velocities.

@@ -56,6 +56,15 @@ pub enum Norm {
     Quad,
 }
 
+/// Whether the conjugate-gradient steps are on when the scene does not say:
+/// from rolling friction `tan 70°` up. Measured (150 disks, 16 d, three
+/// paired seeds, docs/physics.md): at 70° they cost the same as
+/// Gauss–Seidel alone, at 80° 3× less, at 90° 10× less, and they bring CD to
+/// CA where CA packings are static; at 40° they cost 1.7× more.
+pub fn krylov_by_default(mu_r: f64) -> bool {
+    mu_r >= 70f64.to_radians().tan()
+}
+
 /// Solver parameters, derived once from the scene.
 #[derive(Clone, Copy, Debug)]
 pub struct CdParams {
@@ -76,7 +85,8 @@ pub struct CdParams {
     /// Reference impulse `m g dt` of one disk (kg·m/s).
     pub impulse_scale: f64,
     /// Conjugate-gradient steps on the stick set every 50 sweeps of a step
-    /// Gauss–Seidel has not solved, until one is rejected (see `krylov.rs`).
+    /// Gauss–Seidel has not solved, until one is mostly blocked by a bound
+    /// (see `krylov.rs`).
     pub krylov: bool,
     /// A gap below this (1e-6 d) is a touching contact even if it carried
     /// nothing yet: disks placed in contact (a CA packing, a built column)
@@ -115,7 +125,7 @@ impl CdParams {
             },
             impulse_scale: mass * c.gravity * c.dt,
             touching: 1e-6 * scene.diameter(),
-            krylov: c.krylov,
+            krylov: c.krylov.unwrap_or(krylov_by_default(mu_r)),
         }
     }
 }
@@ -631,12 +641,15 @@ impl Solver {
             if krylov_on && sweeps % 50 == 1 && sweeps > 1 {
                 // Gauss–Seidel is slow here: solve the equality rows of its
                 // current statuses together (see `krylov`), then go on; after
-                // a rejected solve, not again in this step (a 300-disk
-                // deposition: 521 s with retries, 88 s without, 21 s off).
+                // a solve of which less than a tenth could be applied (a
+                // bound blocked it: the statuses must change first), not
+                // again in this step.
                 let n = self.contacts.len();
-                if self.stick_solve(3 * n + 10, 0.1 * self.params.tolerance * vscale) {
+                let alpha = self.stick_solve(3 * n + 10, 0.1 * self.params.tolerance * vscale);
+                if alpha > 0.0 {
                     self.hot.fill(true);
-                } else {
+                }
+                if alpha < 0.1 {
                     krylov_on = false;
                 }
             }

@@ -1,0 +1,42 @@
+//! ρ of CA and CD for paired seeds (diagnostic for the high-angle gap).
+//!   cargo run --release --example gap_probe -- DISKS WIDTH_D THETA_C SEED0 SEEDS
+//! Environment: KRYLOV, TOL, CAP.
+use granrec::deposition::run;
+use granrec::scene::{Method, Scene};
+
+fn main() -> anyhow::Result<()> {
+    let a: Vec<f64> = std::env::args()
+        .skip(1)
+        .map(|s| s.parse().unwrap())
+        .collect();
+    for seed in a[3] as i64..(a[3] + a[4]) as i64 {
+        let mut s = Scene::default();
+        s.disks.count = a[0] as i64;
+        s.box_.width_d = a[1];
+        s.theta_c_deg = a[2];
+        s.release.seed = seed;
+        if let Ok(v) = std::env::var("KRYLOV") {
+            s.cd.krylov = Some(v == "1");
+        }
+        if let Ok(v) = std::env::var("TOL") {
+            s.cd.tolerance = v.parse()?;
+        }
+        if let Ok(v) = std::env::var("CAP") {
+            s.cd.max_sweeps = v.parse()?;
+        }
+        let mut out = String::new();
+        for m in [Method::Ca, Method::Cd] {
+            s.method = m;
+            let t = std::time::Instant::now();
+            let r = run(&s, &mut ())?;
+            out += &format!(
+                " {:?} rho {:.4} ({:.1} s)",
+                m,
+                r.metrics.rho.unwrap_or(f64::NAN),
+                t.elapsed().as_secs_f64()
+            );
+        }
+        println!("seed {seed}:{out}");
+    }
+    Ok(())
+}

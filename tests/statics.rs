@@ -1,0 +1,156 @@
+//! Static admissibility (`granrec::statics`) against hand-solved cases, and
+//! what it says of CA packings: where the CD–CA gap at high θc is demanded by
+//! the contact laws and where it could only be a solver's error.
+
+use glam::DVec2;
+use granrec::bed::Bed;
+use granrec::cd::CdParams;
+use granrec::deposition::{deposit_ca, run};
+use granrec::scene::{Method, Scene, SubstrateKind};
+use granrec::statics::{Statics, check};
+
+fn scene(theta_c_deg: f64) -> Scene {
+    let mut s = Scene::default();
+    s.theta_c_deg = theta_c_deg;
+    s.substrate.kind = SubstrateKind::Floor;
+    s.box_.width_d = 16.0;
+    s
+}
+
+/// One fixed disk at (8, 3) d and free disks at the given centres (d).
+fn bed_with(s: &Scene, free: &[(f64, f64)]) -> Bed {
+    let d = s.diameter();
+    let mut bed = Bed::new(s);
+    bed.push(DVec2::new(8.0 * d, 3.0 * d), s.radius());
+    bed.n_fixed = 1;
+    for &(x, y) in free {
+        bed.push(DVec2::new(x * d, y * d), s.radius());
+    }
+    bed
+}
+
+/// `k` disks in a straight line from the fixed disk at `theta` from the
+/// vertical (each touching the one before).
+fn branch(s: &Scene, k: usize, theta_deg: f64) -> Bed {
+    let (sn, cs) = theta_deg.to_radians().sin_cos();
+    let free: Vec<(f64, f64)> = (1..=k)
+        .map(|i| (8.0 + i as f64 * sn, 3.0 + i as f64 * cs))
+        .collect();
+    bed_with(s, &free)
+}
+
+fn verdict(s: &Scene, bed: &Bed) -> Statics {
+    check(bed, &CdParams::from_scene(s).law, 1e-9 * s.diameter()).unwrap()
+}
+
+#[test]
+fn one_disk_on_one_is_static_exactly_up_to_the_critical_angle() {
+    // Torque balance about the contact point: m g r sin θ = |M| ≤ μr r Rn
+    // with Rn = m g cos θ, i.e. tan θ ≤ tan θc: the CA rule.
+    for tc in [10.0, 30.0, 45.0, 70.0, 85.0] {
+        let s = scene(tc);
+        assert_eq!(
+            verdict(&s, &branch(&s, 1, tc - 1.0)),
+            Statics::Admissible,
+            "θc {tc}"
+        );
+        assert_eq!(
+            verdict(&s, &branch(&s, 1, tc + 1.0)),
+            Statics::Inadmissible,
+            "θc {tc}"
+        );
+    }
+    // θc = 0: no rolling torque; only the exact top is static. θc = 90°:
+    // any contact above the equator holds.
+    let s = scene(0.0);
+    assert_eq!(verdict(&s, &branch(&s, 1, 0.0)), Statics::Admissible);
+    assert_eq!(verdict(&s, &branch(&s, 1, 0.5)), Statics::Inadmissible);
+    let s = scene(90.0);
+    assert_eq!(verdict(&s, &branch(&s, 1, 89.0)), Statics::Admissible);
+}
+
+#[test]
+fn a_disk_in_a_pocket_is_static_without_rolling_friction() {
+    let s = scene(0.0);
+    let d = s.diameter();
+    let mut bed = Bed::new(&s);
+    bed.push(DVec2::new(8.0 * d, 3.0 * d), s.radius());
+    bed.push(DVec2::new(9.0 * d, 3.0 * d), s.radius());
+    bed.n_fixed = 2;
+    bed.push(DVec2::new(8.5 * d, (3.0 + 0.75f64.sqrt()) * d), s.radius());
+    assert_eq!(verdict(&s, &bed), Statics::Admissible);
+}
+
+#[test]
+fn two_disks_in_a_line_hold_only_to_half_the_rolling_friction() {
+    // Two disks in a line at θ on a fixed disk: each contact alone passes the
+    // CA rule (θ < θc), but the root contact carries Rn = 2 m g cos θ and,
+    // about its point, the torque m g r sin θ (1 + 3): it holds iff
+    // tan θ ≤ tan θc / 2. At θc = 60°: θ ≤ 40.89°.
+    let s = scene(60.0);
+    let limit = (60f64.to_radians().tan() / 2.0).atan().to_degrees();
+    assert!((limit - 40.893).abs() < 1e-3);
+    assert_eq!(
+        verdict(&s, &branch(&s, 2, limit - 0.5)),
+        Statics::Admissible
+    );
+    assert_eq!(
+        verdict(&s, &branch(&s, 2, limit + 0.5)),
+        Statics::Inadmissible
+    );
+    // At θc = 90° any such branch holds.
+    let s = scene(90.0);
+    assert_eq!(verdict(&s, &branch(&s, 6, 80.0)), Statics::Admissible);
+}
+
+fn ca_packing(theta_c: f64, n: i64, width_d: f64, seed: i64) -> (Scene, Bed) {
+    let mut s = Scene::default();
+    s.theta_c_deg = theta_c;
+    s.disks.count = n;
+    s.box_.width_d = width_d;
+    s.release.seed = seed;
+    let (bed, _) = deposit_ca(&s, &mut ()).unwrap();
+    (s, bed)
+}
+
+#[test]
+fn ca_packings_are_static_at_ninety_degrees_and_not_a_few_degrees_below() {
+    // At θc = 90° a CA packing is a forest of trees on positive normal
+    // forces: admissible. A few degrees below, branches with lever arms
+    // beyond μr r make some 1000-disk packing of every seed inadmissible:
+    // CD must rearrange it there, whatever its solver (measured: 80°, 85°,
+    // 88° inadmissible and 89°, 89.9° admissible for seeds 0–3).
+    for seed in 0..3 {
+        let (s, bed) = ca_packing(90.0, 1000, 32.0, seed);
+        assert_eq!(verdict(&s, &bed), Statics::Admissible, "90°, seed {seed}");
+        let (s, bed) = ca_packing(85.0, 1000, 32.0, seed);
+        assert_eq!(verdict(&s, &bed), Statics::Inadmissible, "85°, seed {seed}");
+    }
+}
+
+#[test]
+fn cd_deposition_at_ninety_degrees_reproduces_ca() {
+    // Where CA packings are static, an exact CD solver changes nothing but
+    // the landing dynamics: the paper's "negligible gap above 80°" in the
+    // limit. Gauss–Seidel alone left CD 0.063 denser (seeds 0–2); with the
+    // conjugate-gradient steps (on by default at this θc) the paired gap is
+    // 0.000 (measured seeds 0–3: +0.008, −0.006, −0.001, −0.001).
+    let mut gap = 0.0;
+    for seed in 0..4 {
+        let mut s = Scene::default();
+        s.theta_c_deg = 90.0;
+        s.disks.count = 150;
+        s.box_.width_d = 16.0;
+        s.release.seed = seed;
+        s.method = Method::Ca;
+        let ca = run(&s, &mut ()).unwrap().metrics.rho.unwrap();
+        s.method = Method::Cd;
+        let cd = run(&s, &mut ()).unwrap().metrics.rho.unwrap();
+        assert!(
+            (cd - ca).abs() < 0.02,
+            "seed {seed}: CA {ca:.4}, CD {cd:.4}"
+        );
+        gap += (cd - ca) / 4.0;
+    }
+    assert!(gap.abs() < 0.01, "mean gap {gap:.4}");
+}
