@@ -95,8 +95,8 @@ fn main() -> anyhow::Result<()> {
         m.anisotropy
     );
     println!(
-        "steps {} sweeps {} visits {} mean contacts {:.0}",
-        st.steps, st.sweeps, st.visits, st.mean_contacts
+        "steps {} sweeps {} visits {} mean contacts {:.0}; CG solves {} iterations {}",
+        st.steps, st.sweeps, st.visits, st.mean_contacts, st.cg_solves, st.cg_iterations
     );
     println!(
         "moving steps {} ({} sweeps), resting steps {} ({} sweeps); capped {}",

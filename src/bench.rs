@@ -39,6 +39,11 @@ pub struct Size {
     pub cd_step_beds: &'static [i64],
     pub cd_width_disks: i64,
     pub cd_widths: &'static [f64],
+    /// Critical angles of the solver comparison (Gauss–Seidel alone against
+    /// Gauss–Seidel with conjugate-gradient steps; acc_disks, acc_width_d,
+    /// seeds).
+    pub solver_angles: &'static [f64],
+    pub solver_disks: i64,
     /// Disks of the effect and recording runs.
     pub effect_disks: i64,
     pub repeats: usize,
@@ -50,10 +55,12 @@ impl Size {
         acc_width_d: 16.0,
         seeds: 4,
         ca_max: 1_000_000,
-        cd_full: &[250, 500],
+        cd_full: &[250, 500, 1000],
         cd_step_beds: &[250, 500, 1000, 2000, 4000],
         cd_width_disks: 300,
         cd_widths: &[8.0, 16.0, 32.0, 64.0],
+        solver_angles: &[40.0, 60.0, 70.0, 80.0, 85.0, 90.0],
+        solver_disks: 150,
         effect_disks: 100,
         repeats: 3,
     };
@@ -67,6 +74,8 @@ impl Size {
         cd_step_beds: &[50, 100],
         cd_width_disks: 30,
         cd_widths: &[8.0, 16.0],
+        solver_angles: &[90.0],
+        solver_disks: 60,
         effect_disks: 15,
         repeats: 1,
     };
@@ -642,6 +651,85 @@ fn cd_scaling(size: &Size, out: &Path, md: &mut String) -> Result<()> {
     Ok(())
 }
 
+/// Gauss–Seidel alone against Gauss–Seidel with conjugate-gradient steps,
+/// over θc: cost, and ρ of CD against CA for the same release sequences.
+fn solver_choice(size: &Size, out: &Path, md: &mut String) -> Result<()> {
+    let _ = writeln!(
+        md,
+        "\n## CD solver: Gauss–Seidel alone or with conjugate-gradient steps\n\n{} disks, width \
+         {} d, seeds 1–{}, paired: the CA packing and the CD deposition of the same release \
+         sequence. Gap = ρ CD − ρ CA (mean ± seed-to-seed σ). Where CA packings are statically \
+         admissible (θc ≥ 89°, `granrec::statics`) an exact solver gives a gap near zero; \
+         **bold**: the default for that θc (CG steps from θc = 70°).\n\n| θc | solver | CPU \
+         per run (s) | steps | sweeps / step | unconverged steps | ρ CA | ρ CD | gap \
+         |\n|---|---|---|---|---|---|---|---|---|",
+        size.solver_disks, size.acc_width_d, size.seeds
+    );
+    let mut csv = String::from(
+        "theta_c,krylov,default,seed,cpu_s,steps,sweeps_per_step,unconverged_steps,rho_ca,rho_cd\n",
+    );
+    for &tc in size.solver_angles {
+        for krylov in [false, true] {
+            progress(&format!("CD solver: θc = {tc}°, CG steps {krylov}"));
+            let (mut cpu, mut steps, mut sweeps, mut capped) = (0.0, 0.0, 0.0, 0.0);
+            let (mut ca, mut cdr, mut gaps) = (Vec::new(), Vec::new(), Vec::new());
+            let mut is_default = false;
+            for seed in 1..=size.seeds {
+                let mut s = Scene::default();
+                s.disks.count = size.solver_disks;
+                s.box_.width_d = size.acc_width_d;
+                s.theta_c_deg = tc;
+                s.release.seed = seed;
+                s.method = Method::Ca;
+                let rho_ca = deposition::run(&s, &mut ())?
+                    .metrics
+                    .rho
+                    .unwrap_or(f64::NAN);
+                s.method = Method::Cd;
+                is_default = cd::CdParams::from_scene(&s).krylov == krylov;
+                s.cd.krylov = Some(krylov);
+                let r = cd_run(&s)?;
+                let rho_cd = r.metrics.rho.unwrap_or(f64::NAN);
+                let st = &r.stats;
+                let _ = writeln!(
+                    csv,
+                    "{tc},{krylov},{is_default},{seed},{},{},{},{},{rho_ca},{rho_cd}",
+                    r.cpu_s, st.steps, st.mean_sweeps_per_step, st.unconverged_steps
+                );
+                let n = size.seeds as f64;
+                cpu += r.cpu_s / n;
+                steps += st.steps as f64 / n;
+                sweeps += st.mean_sweeps_per_step / n;
+                capped += st.unconverged_steps as f64 / st.steps.max(1) as f64 / n;
+                ca.push(rho_ca);
+                cdr.push(rho_cd);
+                gaps.push(rho_cd - rho_ca);
+            }
+            let b = |t: String| if is_default { format!("**{t}**") } else { t };
+            let _ = writeln!(
+                md,
+                "| {tc}° | {} | {} | {steps:.0} | {sweeps:.0} | {:.1}% | {:.4} | {:.4} | {} |",
+                b(if krylov {
+                    "GS + CG".into()
+                } else {
+                    "GS".into()
+                }),
+                b(format!("{cpu:.2}")),
+                100.0 * capped,
+                mean(&ca),
+                mean(&cdr),
+                b(format!(
+                    "{:+.4} ± {:.4}",
+                    mean(&gaps),
+                    if gaps.len() > 1 { std_dev(&gaps) } else { 0.0 }
+                )),
+            );
+        }
+    }
+    write_file(&out.join("bench/solver.csv"), &csv)?;
+    Ok(())
+}
+
 /// Median ns per local solve of each law over a fixed set of problems.
 fn local_solve_ns(law: &cd::law::Law, repeats: usize) -> f64 {
     let w = cd::law::Delassus::new(1.0, 2.0, 1.0, 1.0, 2.0, 1.0);
@@ -871,6 +959,7 @@ pub fn run(size: &Size, quick: bool, out: &Path) -> Result<Report> {
     accuracy(size, out, &mut body)?;
     ca_scaling(size, out, &mut body)?;
     cd_scaling(size, out, &mut body)?;
+    solver_choice(size, out, &mut body)?;
     effects(size, out, &mut body)?;
     md.push_str(&body);
     let _ = writeln!(
@@ -887,6 +976,7 @@ pub fn run(size: &Size, quick: bool, out: &Path) -> Result<Report> {
             "bench/pareto.png",
             "bench/ca_scaling.csv",
             "bench/cd_scaling.csv",
+            "bench/solver.csv",
             "bench/effects.csv",
         ]
         .iter()

@@ -131,6 +131,13 @@ pub fn table(scene: &Scene, out: &RunOutput) -> String {
             cd.mean_contacts,
             cd.visits as f64 / cd.sweeps.max(1) as f64
         );
+        if cd.cg_solves > 0 {
+            s += &format!(
+                "  CD conjugate gradients  {} solves, {:.1} iterations each\n",
+                cd.cg_solves,
+                cd.cg_iterations as f64 / cd.cg_solves as f64
+            );
+        }
         s += &format!(
             "  CD final state          max speed {:.2e} m/s, kinetic energy {:.2e} J, {}\n",
             cd.final_max_speed,

@@ -201,12 +201,13 @@ fn bench_writes_its_page_tables_and_plot() {
         "## CD accuracy against time",
         "## CA: cost per disk",
         "## CD: cost against N and box width",
+        "## CD solver: Gauss–Seidel alone or with conjugate-gradient steps",
         "## Effects: what each costs",
     ] {
         assert!(md.contains(heading), "missing {heading}");
     }
     // One row per knob value of the accuracy study, the default in bold.
-    let rows = md
+    let knob_rows: Vec<&str> = md
         .lines()
         .filter(|l| {
             [
@@ -219,17 +220,22 @@ fn bench_writes_its_page_tables_and_plot() {
             .iter()
             .any(|k| l.starts_with(k))
         })
-        .count();
-    assert_eq!(rows, 5 + 5 + 3 + 3 + 3, "{md}");
-    let bold = md
-        .lines()
-        .filter(|l| l.contains("**") && !l.starts_with("| N ") && l.starts_with('|'))
-        .count();
+        .collect();
+    assert_eq!(knob_rows.len(), 5 + 5 + 3 + 3 + 3, "{md}");
+    let bold = knob_rows.iter().filter(|l| l.contains("**")).count();
     assert_eq!(bold, 5, "one default per knob: {md}");
+    // The solver comparison at 90°: both solvers, the CG steps the default.
+    let solver_rows: Vec<&str> = md.lines().filter(|l| l.starts_with("| 90° |")).collect();
+    assert_eq!(solver_rows.len(), 2, "{md}");
+    assert!(
+        solver_rows[1].contains("**GS + CG**") && !solver_rows[0].contains("**"),
+        "{md}"
+    );
     for f in [
         "accuracy.csv",
         "ca_scaling.csv",
         "cd_scaling.csv",
+        "solver.csv",
         "effects.csv",
     ] {
         let csv = std::fs::read_to_string(dir.join("bench").join(f)).unwrap();

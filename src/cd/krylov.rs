@@ -136,10 +136,12 @@ impl Solver {
         let mut p = z.clone();
         let mut rz = dot(&r, &z);
         let mut ap = vec![[0.0; 3]; nc];
+        self.cg.0 += 1;
         for _ in 0..max_iter {
             if worst(&r, &self.contacts) <= tol_v {
                 break;
             }
+            self.cg.1 += 1;
             self.spread(&p);
             self.gather(&mask, &mut ap);
             let pap = dot(&p, &ap);

@@ -227,6 +227,9 @@ pub struct StepStats {
     pub sweeps: u32,
     /// Local problems solved in the step (contacts visited over all sweeps).
     pub visits: u64,
+    /// Conjugate-gradient solves and their iterations in the step.
+    pub cg_solves: u32,
+    pub cg_iterations: u64,
     pub residual: f64,
     /// Largest violation of a contact law left by the step, in g·dt (see
     /// [`Solver::law_residual`]): what the stopping rule does not see.
@@ -244,6 +247,11 @@ pub struct CdStats {
     pub sweeps: u64,
     /// Local problems solved over the run (the active set skips the rest).
     pub visits: u64,
+    /// Conjugate-gradient solves and iterations over the run (`krylov`).
+    #[serde(default)]
+    pub cg_solves: u64,
+    #[serde(default)]
+    pub cg_iterations: u64,
     pub mean_sweeps_per_step: f64,
     pub max_sweeps_in_a_step: u32,
     pub unconverged_steps: u64,
@@ -271,6 +279,8 @@ impl CdStats {
         self.steps += 1;
         self.sweeps += s.sweeps as u64;
         self.visits += s.visits;
+        self.cg_solves += s.cg_solves as u64;
+        self.cg_iterations += s.cg_iterations;
         self.max_sweeps_in_a_step = self.max_sweeps_in_a_step.max(s.sweeps);
         if !s.converged {
             self.unconverged_steps += 1;
@@ -320,6 +330,7 @@ pub struct Solver {
     hot: Vec<bool>,
     hot_next: Vec<bool>,
     visits: u64,
+    cg: (u32, u64),
     v_prev: Vec<DVec2>,
     omega_prev: Vec<f64>,
     /// The best iterate of the current step (smallest residual so far).
@@ -351,6 +362,7 @@ impl Solver {
             hot: Vec::new(),
             hot_next: Vec::new(),
             visits: 0,
+            cg: (0, 0),
             v_prev: Vec::new(),
             omega_prev: Vec::new(),
             best: Snapshot::default(),
@@ -425,6 +437,8 @@ impl Solver {
         let stats = StepStats {
             sweeps,
             visits: self.visits,
+            cg_solves: self.cg.0,
+            cg_iterations: self.cg.1,
             residual,
             law_residual,
             converged,
@@ -630,6 +644,7 @@ impl Solver {
         let wake2 = (0.1 * self.params.tolerance * scale).powi(2);
         let relax = self.params.relaxation;
         self.visits = 0;
+        self.cg = (0, 0);
         let nb = self.v.len();
         self.hot.clear();
         self.hot.resize(nb, true);
