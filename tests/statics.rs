@@ -154,3 +154,25 @@ fn cd_deposition_at_ninety_degrees_reproduces_ca() {
     }
     assert!(gap.abs() < 0.01, "mean gap {gap:.4}");
 }
+
+#[test]
+fn cd_beds_that_end_at_rest_are_statically_admissible() {
+    // The solver's static end state and the LP agree: forces exist that
+    // balance every disk of a finished CD bed under the same laws (where
+    // the CA packings of the same angles are inadmissible, 60° and 85°).
+    for (tc, seed) in [(30.0, 0), (60.0, 1), (85.0, 2)] {
+        let mut s = Scene::default();
+        s.method = Method::Cd;
+        s.theta_c_deg = tc;
+        s.disks.count = 100;
+        s.box_.width_d = 12.0;
+        s.release.seed = seed;
+        let out = run(&s, &mut ()).unwrap();
+        assert!(out.cd.as_ref().unwrap().settled, "θc {tc}: not at rest");
+        // Contacts: gaps below 1e-4 d (CD leaves gaps of ~1e-6 d; the same
+        // verdict at 1e-5 and 1e-3 d, measured).
+        let law = CdParams::from_scene(&s).law;
+        let v = check(&out.bed, &law, 1e-4 * s.diameter()).unwrap();
+        assert_eq!(v, Statics::Admissible, "θc {tc}, seed {seed}");
+    }
+}

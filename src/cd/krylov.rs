@@ -13,8 +13,8 @@
 //! statuses that bound changes are Gauss–Seidel's to update. (Discarding a
 //! step that left the admissible set instead, as the first version did,
 //! threw away nine solves in ten at θc = 40°, and at θc = 90° left CD beds
-//! 0.031 denser than CA over four seeds; with the partial step the gap at
-//! 90° is 0.000 ± 0.005.)
+//! 0.028 denser than CA over four seeds; with the partial step the gap at
+//! 90° is 0.000, ± 0.006 from seed to seed.)
 
 use super::{Contact, Solver};
 use crate::bed::Other;
