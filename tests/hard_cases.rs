@@ -384,8 +384,8 @@ fn a_rigid_leaning_chain_stays_numerically_stable_and_reports_its_law_residual()
 
 #[test]
 fn a_rigid_leaning_chain_stands_with_the_krylov_step() {
-    // The experimental `cd.krylov` step solves the chain's stick rows
-    // together by conjugate gradients: the chain stands.
+    // The conjugate-gradient steps (`cd.krylov`, the default at θc = 90°)
+    // solve the chain's stick rows together: the chain stands.
     let (moved, g, stats, s) = rigid_leaning_chain(0.5, true);
     g.check("leaning chain at 90°, krylov", 1e-4, &s, 30);
     assert!(moved < 1e-3, "the rigid chain moved {moved} d");

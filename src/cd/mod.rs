@@ -57,10 +57,10 @@ pub enum Norm {
 }
 
 /// Whether the conjugate-gradient steps are on when the scene does not say:
-/// from rolling friction `tan 70°` up. Measured (150 disks, 16 d, three
-/// paired seeds, docs/physics.md): at 70° they cost the same as
-/// Gauss–Seidel alone, at 80° 3× less, at 90° 10× less, and they bring CD to
-/// CA where CA packings are static; at 40° they cost 1.7× more.
+/// from rolling friction `tan 70°` up. Measured (`granrec bench`, "CD
+/// solver": 150 disks, 16 d, four paired seeds): against Gauss–Seidel alone
+/// they cost 1.8× more at 40°, the same at 60°, half at 70°, a third at 80°,
+/// a seventh at 90°, and they bring CD to CA where CA packings are static.
 pub fn krylov_by_default(mu_r: f64) -> bool {
     mu_r >= 70f64.to_radians().tan()
 }
