@@ -180,6 +180,11 @@ pub struct RunArgs {
     /// Do not print the metrics table.
     #[arg(long, short)]
     pub quiet: bool,
+    /// Also check whether the final packing admits contact forces that
+    /// balance every disk under the CD laws of this scene (a linear
+    /// programme; docs/physics.md, "Is a packing static?").
+    #[arg(long)]
+    pub statics: bool,
     #[cfg(feature = "rerun")]
     #[command(flatten)]
     pub record: crate::record::RecordArgs,
@@ -241,7 +246,12 @@ pub fn run_one(args: &RunArgs) -> Result<()> {
     // Open outputs before the work, so a bad path costs nothing.
     let json = args.metrics_json.as_deref().map(Sink::create).transpose()?;
     let json_to_stdout = matches!(json, Some(Sink::Stdout));
-    let out = run_observed(args, &scene)?;
+    let mut out = run_observed(args, &scene)?;
+    if args.statics {
+        let law = crate::cd::CdParams::from_scene(&scene).law;
+        let tol = deposition::metric_contact_tol(&scene);
+        out.statics = Some(crate::statics::check(&out.bed, &law, tol)?);
+    }
     if !args.quiet {
         let t = report::table(&scene, &out);
         if json_to_stdout {

@@ -32,6 +32,9 @@ pub struct RunOutput {
     pub relax: Option<Relaxation>,
     /// Filled in by the command line when the run was recorded.
     pub recording: Option<crate::report::RecordingInfo>,
+    /// Filled in by the command line with `--statics`: whether the packing
+    /// admits static contact forces under the CD laws (`crate::statics`).
+    pub statics: Option<crate::statics::Statics>,
 }
 
 /// What CD relaxation did to a CA packing (Fig. 5b).
@@ -117,5 +120,6 @@ pub fn run<O: Observer>(scene: &Scene, obs: &mut O) -> Result<RunOutput> {
         cd,
         relax,
         recording: None,
+        statics: None,
     })
 }

@@ -28,6 +28,9 @@ pub struct RunRecord<'a> {
     /// What a recording holds (when the run was recorded).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub recording: Option<&'a RecordingInfo>,
+    /// `--statics`: "admissible" or "inadmissible".
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub statics: Option<crate::statics::Statics>,
     pub scene: &'a Scene,
 }
 
@@ -63,6 +66,7 @@ pub fn record<'a>(scene: &'a Scene, out: &'a RunOutput) -> RunRecord<'a> {
         cd: out.cd.as_ref(),
         relaxation: out.relax.as_ref(),
         recording: out.recording.as_ref(),
+        statics: out.statics,
         scene,
     }
 }
@@ -114,6 +118,16 @@ pub fn table(scene: &Scene, out: &RunOutput) -> String {
     }
     s += "\n";
     s += &format!("  mean surface            {:.2} d\n", m.surface_d);
+    if let Some(v) = out.statics {
+        s += &format!(
+            "  statics                 {} under the CD laws (θc = {}°)\n",
+            match v {
+                crate::statics::Statics::Admissible => "admissible: static forces exist",
+                crate::statics::Statics::Inadmissible => "inadmissible: it must rearrange",
+            },
+            scene.theta_c_deg
+        );
+    }
     if let Some(ca) = &out.ca {
         s += &format!("  CA relaxation steps     {}\n", ca.steps);
     }

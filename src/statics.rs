@@ -14,7 +14,8 @@ use glam::DVec2;
 use microlp::{ComparisonOp, OptimizationDirection, Problem, Variable};
 
 /// Outcome of the static check.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
 pub enum Statics {
     /// Some set of contact forces balances every deposited disk.
     Admissible,

@@ -257,3 +257,26 @@ fn bench_writes_its_page_tables_and_plot() {
         "cannot create",
     );
 }
+
+#[test]
+fn statics_flag_reports_whether_the_packing_must_rearrange() {
+    // `--statics`: a CA packing of 1000 disks is statically admissible at
+    // 90° and not at 85° (tests/statics.rs has the physics); without the
+    // flag the field is absent.
+    let json = |args: &[&str]| -> serde_json::Value {
+        let out = granrec(args);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        serde_json::from_slice(&out.stdout).unwrap()
+    };
+    let at = |tc: &str| json(&["--theta-c", tc, "--statics", "--metrics-json", "-", "-q"]);
+    assert_eq!(at("90")["statics"], "admissible");
+    assert_eq!(at("85")["statics"], "inadmissible");
+    let plain = json(&["--theta-c", "85", "--metrics-json", "-", "-q"]);
+    assert!(plain.get("statics").is_none());
+    let table = granrec(&["--theta-c", "85", "--statics"]);
+    assert!(String::from_utf8_lossy(&table.stdout).contains("inadmissible"));
+}
