@@ -5,10 +5,14 @@ use granrec::deposition::run;
 use granrec::scene::{Method, Scene};
 
 fn main() -> anyhow::Result<()> {
-    let a: Vec<f64> = std::env::args()
+    let a = std::env::args()
         .skip(1)
-        .map(|s| s.parse().unwrap())
-        .collect();
+        .map(|s| s.parse::<f64>())
+        .collect::<Result<Vec<f64>, _>>()?;
+    anyhow::ensure!(
+        a.len() == 5,
+        "usage: gap_probe DISKS WIDTH_D THETA_C SEED0 SEEDS"
+    );
     for seed in a[3] as i64..(a[3] + a[4]) as i64 {
         let mut s = Scene::default();
         s.disks.count = a[0] as i64;

@@ -7,10 +7,10 @@ use granrec::scene::Scene;
 use granrec::statics::{Statics, check};
 
 fn main() -> anyhow::Result<()> {
-    let a: Vec<f64> = std::env::args()
+    let a = std::env::args()
         .skip(1)
-        .map(|s| s.parse().expect("numbers"))
-        .collect();
+        .map(|s| s.parse::<f64>())
+        .collect::<Result<Vec<f64>, _>>()?;
     anyhow::ensure!(
         a.len() >= 4,
         "usage: statics DISKS WIDTH_D SEEDS THETA_C..."

@@ -143,7 +143,7 @@ pub struct CdSpec {
     /// on where the rolling law is stiff, `μr ≥ tan 70°`, where it holds
     /// rigid chains and CA packings that Gauss–Seidel alone lets topple and
     /// costs less; off below, where it costs up to 1.8× more
-    /// (docs/physics.md, "Krylov steps").
+    /// (docs/physics.md, "Conjugate-gradient steps").
     #[serde(skip_serializing_if = "Option::is_none")]
     pub krylov: Option<bool>,
 }

@@ -3,10 +3,12 @@
 //! independent of any solver: per contact `Rn ≥ 0`, `|Rt| ≤ μs Rn` (free
 //! without sliding), `|M| ≤ μr r Rn` (`M = 0` without rolling friction, free
 //! at θc = 90°); per deposited disk, force and torque balance with its
-//! weight. Feasible means an exact contact-dynamics solver must leave the
-//! packing at rest; infeasible is a certificate that it must move, whatever
-//! the solver. This separates rearrangements the model demands from those a
-//! solver's error makes (docs/physics.md, "Is a CA packing static?").
+//! weight. Feasible means rest is a solution of contact dynamics for this
+//! packing (with a non-associated rolling law and no sliding it need not be
+//! the only one); infeasible is a certificate that the packing must move,
+//! whatever the solver. This separates rearrangements the model demands
+//! from those a solver's error makes (docs/physics.md, "Is a packing
+//! static?").
 
 use crate::bed::{Bed, Other};
 use crate::cd::law::Law;

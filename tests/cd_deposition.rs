@@ -229,7 +229,7 @@ fn settling_never_creates_energy() {
 fn cd_is_denser_than_ca_with_the_largest_gap_at_intermediate_angles() {
     // Paper §III A, Fig. 6: ρ(CD) > ρ(CA) for θc = 30°–70°, the largest gap
     // near 50° (0.45 → 0.60), small below 20° and above 80°; CA relaxed by
-    // CD lies between.
+    // CD lies between up to 70° (at 85° see below).
     // Beds of 150 disks 16 d wide, the same three release sequences for all
     // methods (paired), so the comparison is not drowned in seed noise.
     let angles = [10.0, 30.0, 50.0, 70.0, 85.0];
@@ -288,11 +288,15 @@ fn cd_is_denser_than_ca_with_the_largest_gap_at_intermediate_angles() {
         );
     }
     // At 85° CD deposition stays at CA, but relaxing a finished CA packing
-    // does not: such packings are statically inadmissible under the rolling
-    // law (tests/statics.rs) and rearrange as a whole, which CD deposition,
-    // toppling each unstable branch as it forms, never builds.
-    let (_, ca, rx, _) = rows[4];
-    assert!(rx >= ca - 0.005, "CA-relax at 85° below CA: {table}");
+    // does not: CA packings at 85° are statically inadmissible under the
+    // rolling law (tests/statics.rs, on 1000-disk beds) and rearrange as a
+    // whole, which CD deposition, toppling each unstable branch as it
+    // forms, never builds (measured: +0.019 over CA, CD −0.005).
+    let (_, ca, rx, cd) = rows[4];
+    assert!(
+        rx > ca + 0.01 && rx > cd + 0.01,
+        "CA-relax at 85° compacts beyond CA and CD: {table}"
+    );
 }
 
 #[test]
@@ -309,4 +313,58 @@ fn cd_is_deterministic() {
     );
     assert_eq!(a.metrics, b.metrics);
     assert_eq!(a.cd.unwrap().sweeps, b.cd.unwrap().sweeps);
+}
+
+/// Records the worst Coulomb and rolling-bound excess of any contact after
+/// any step, relative to the bound.
+#[derive(Default)]
+struct ConeWatch {
+    mu_s: f64,
+    mu_r_r: f64,
+    worst: f64,
+    steps: u64,
+}
+
+impl Observer for ConeWatch {
+    fn cd_step(&mut self, v: &CdStepView) {
+        self.steps += 1;
+        for c in v.contacts {
+            let tol = 1e-9 * c.rn.abs().max(1e-30);
+            assert!(c.rn >= -tol, "negative normal impulse {}", c.rn);
+            let t = (c.rt.abs() - self.mu_s * c.rn) / c.rn.max(1e-30);
+            let m = (c.m.abs() - self.mu_r_r * c.rn) / c.rn.max(1e-30);
+            if c.rn > 0.0 {
+                self.worst = self.worst.max(t).max(m);
+            }
+        }
+    }
+    fn wants_cd_contacts(&self) -> bool {
+        true
+    }
+}
+
+#[test]
+fn impulses_stay_in_the_coulomb_and_rolling_cones_with_cg_steps() {
+    // With finite sliding friction and the CG steps on (θc = 80°: the
+    // default), every impulse after every step lies in its admissible cone:
+    // the CG step is cut at the first bound, tangential ones included.
+    let mut s = small(Method::Cd, 80.0, 60, 3);
+    s.effects.sliding_friction = Some(0.3);
+    let mut w = ConeWatch {
+        mu_s: 0.3,
+        mu_r_r: 80f64.to_radians().tan() * s.radius(),
+        ..Default::default()
+    };
+    let out = run(&s, &mut w).unwrap();
+    assert!(granrec::cd::CdParams::from_scene(&s).krylov);
+    assert!(
+        out.cd.as_ref().unwrap().cg_solves > 0,
+        "no CG step was taken"
+    );
+    assert!(w.steps > 100);
+    assert!(
+        w.worst < 1e-9,
+        "a bound was exceeded by {:.3e} of itself",
+        w.worst
+    );
 }

@@ -70,6 +70,45 @@ fn one_disk_on_one_is_static_exactly_up_to_the_critical_angle() {
 }
 
 #[test]
+fn finite_sliding_friction_and_unequal_radii_bound_the_static_angle() {
+    // One disk on one: force balance gives Rn = w cos θ, Rt = −w sin θ,
+    // torque balance about its centre M = ra w sin θ. With Coulomb μs the
+    // disk holds iff tan θ ≤ μs as well as the rolling bound.
+    let mut s = scene(45.0);
+    s.effects.sliding_friction = Some(0.5);
+    let limit = 0.5f64.atan().to_degrees(); // 26.57°
+    assert_eq!(
+        verdict(&s, &branch(&s, 1, limit - 0.5)),
+        Statics::Admissible
+    );
+    assert_eq!(
+        verdict(&s, &branch(&s, 1, limit + 0.5)),
+        Statics::Inadmissible
+    );
+    // A disk of half the radius on a fixed one: the rolling radius
+    // 2 ra rb/(ra + rb) = 2r/3 against the lever ra = r/2 gives
+    // tan θ ≤ (4/3) tan θc; at θc = 30°, θ ≤ 37.59°.
+    let s = scene(30.0);
+    let limit = (4.0 / 3.0 * 30f64.to_radians().tan()).atan().to_degrees();
+    let d = s.diameter();
+    for (theta, want) in [
+        (limit - 0.5, Statics::Admissible),
+        (limit + 0.5, Statics::Inadmissible),
+    ] {
+        let (sn, cs) = theta.to_radians().sin_cos();
+        let mut bed = Bed::new(&s);
+        bed.push(DVec2::new(8.0 * d, 3.0 * d), s.radius());
+        bed.n_fixed = 1;
+        let reach = 0.75 * d; // r + r/2
+        bed.push(
+            DVec2::new(8.0 * d + reach * sn, 3.0 * d + reach * cs),
+            0.5 * s.radius(),
+        );
+        assert_eq!(verdict(&s, &bed), want, "θ = {theta}");
+    }
+}
+
+#[test]
 fn a_disk_in_a_pocket_is_static_without_rolling_friction() {
     let s = scene(0.0);
     let d = s.diameter();
@@ -158,8 +197,9 @@ fn cd_deposition_at_ninety_degrees_reproduces_ca() {
 #[test]
 fn cd_beds_that_end_at_rest_are_statically_admissible() {
     // The solver's static end state and the LP agree: forces exist that
-    // balance every disk of a finished CD bed under the same laws (where
-    // the CA packings of the same angles are inadmissible, 60° and 85°).
+    // balance every disk of a finished CD bed under the same laws (at 60°
+    // and 85°, where CA packings of 1000 disks are inadmissible:
+    // `cargo run --release --example statics`).
     for (tc, seed) in [(30.0, 0), (60.0, 1), (85.0, 2)] {
         let mut s = Scene::default();
         s.method = Method::Cd;

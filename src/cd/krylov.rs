@@ -14,7 +14,10 @@
 //! step that left the admissible set instead, as the first version did,
 //! threw away nine solves in ten at θc = 40°, and at θc = 90° left CD beds
 //! 0.028 denser than CA over four seeds; with the partial step the gap at
-//! 90° is 0.000, ± 0.006 from seed to seed.)
+//! 90° is +0.003 ± 0.013 over seeds 1–4, `granrec bench`.) A rolling
+//! contact sits at its bound with its torque not a CG unknown, so a step
+//! that unloads it is blocked at once (α = 0); letting the torque follow
+//! the normal impulse inside the step was tried and cost more (docs/physics.md).
 
 use super::{Contact, Solver};
 use crate::bed::Other;
@@ -180,16 +183,24 @@ impl Solver {
             if d[0] < 0.0 {
                 alpha = alpha.min(c.r[0] / -d[0]);
             }
+            // |x + α dx| ≤ b (Rn + α dRn), both signs, for the rolling torque
+            // (b = μr r) and, with finite sliding friction, the tangential
+            // impulse (b = μs) of a frictional contact.
             let bm = law.mu_r * c.r_roll;
-            if rolling_row && bm.is_finite() {
-                // |M + α dM| ≤ bm (Rn + α dRn), both sides.
+            let mut bound = |x: f64, dx: f64, b: f64| {
                 for s in [1.0, -1.0] {
-                    let slack = bm * c.r[0] - s * c.r[2];
-                    let rate = s * d[2] - bm * d[0];
+                    let slack = b * c.r[0] - s * x;
+                    let rate = s * dx - b * d[0];
                     if rate > 0.0 {
                         alpha = alpha.min((slack / rate).max(0.0));
                     }
                 }
+            };
+            if rolling_row && bm.is_finite() {
+                bound(c.r[2], d[2], bm);
+            }
+            if c.frictional && law.mu_s.is_finite() {
+                bound(c.r[1], d[1], law.mu_s);
             }
         }
         let alpha = alpha.clamp(0.0, 1.0);
