@@ -173,7 +173,8 @@ fn cd_deposition_at_ninety_degrees_reproduces_ca() {
     // the landing dynamics: the paper's "negligible gap above 80°" in the
     // limit. Gauss–Seidel alone left CD 0.063 denser (seeds 0–2); with the
     // conjugate-gradient steps (on by default at this θc) the paired gap is
-    // 0.000 (measured seeds 0–3: +0.008, −0.006, −0.001, −0.001).
+    // 0.000 (measured seeds 0–3: +0.008, −0.006, −0.001, −0.001; single
+    // seeds reach +0.022, seed 4 in `granrec bench`).
     let mut gap = 0.0;
     for seed in 0..4 {
         let mut s = Scene::default();
@@ -186,7 +187,7 @@ fn cd_deposition_at_ninety_degrees_reproduces_ca() {
         s.method = Method::Cd;
         let cd = run(&s, &mut ()).unwrap().metrics.rho.unwrap();
         assert!(
-            (cd - ca).abs() < 0.02,
+            (cd - ca).abs() < 0.03,
             "seed {seed}: CA {ca:.4}, CD {cd:.4}"
         );
         gap += (cd - ca) / 4.0;
