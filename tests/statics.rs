@@ -43,22 +43,30 @@ fn verdict(s: &Scene, bed: &Bed) -> Statics {
     check(bed, &CdParams::from_scene(s).law, 1e-9 * s.diameter()).unwrap()
 }
 
+/// Asserts that a line of `k` disks on the fixed disk is static at
+/// `limit − margin` degrees from the vertical and not at `limit + margin`.
+fn assert_holds_up_to(s: &Scene, k: usize, limit: f64, margin: f64) {
+    let tc = s.theta_c_deg;
+    let below = verdict(s, &branch(s, k, limit - margin));
+    assert_eq!(
+        below,
+        Statics::Admissible,
+        "θc {tc}: {k} disks at {limit}° − {margin}°"
+    );
+    let above = verdict(s, &branch(s, k, limit + margin));
+    assert_eq!(
+        above,
+        Statics::Inadmissible,
+        "θc {tc}: {k} disks at {limit}° + {margin}°"
+    );
+}
+
 #[test]
 fn one_disk_on_one_is_static_exactly_up_to_the_critical_angle() {
     // Torque balance about the contact point: m g r sin θ = |M| ≤ μr r Rn
     // with Rn = m g cos θ, i.e. tan θ ≤ tan θc: the CA rule.
     for tc in [10.0, 30.0, 45.0, 70.0, 85.0] {
-        let s = scene(tc);
-        assert_eq!(
-            verdict(&s, &branch(&s, 1, tc - 1.0)),
-            Statics::Admissible,
-            "θc {tc}"
-        );
-        assert_eq!(
-            verdict(&s, &branch(&s, 1, tc + 1.0)),
-            Statics::Inadmissible,
-            "θc {tc}"
-        );
+        assert_holds_up_to(&scene(tc), 1, tc, 1.0);
     }
     // θc = 0: no rolling torque; only the exact top is static. θc = 90°:
     // any contact above the equator holds.
@@ -77,14 +85,7 @@ fn finite_sliding_friction_and_unequal_radii_bound_the_static_angle() {
     let mut s = scene(45.0);
     s.effects.sliding_friction = Some(0.5);
     let limit = 0.5f64.atan().to_degrees(); // 26.57°
-    assert_eq!(
-        verdict(&s, &branch(&s, 1, limit - 0.5)),
-        Statics::Admissible
-    );
-    assert_eq!(
-        verdict(&s, &branch(&s, 1, limit + 0.5)),
-        Statics::Inadmissible
-    );
+    assert_holds_up_to(&s, 1, limit, 0.5);
     // A disk of half the radius on a fixed one: the rolling radius
     // 2 ra rb/(ra + rb) = 2r/3 against the lever ra = r/2 gives
     // tan θ ≤ (4/3) tan θc; at θc = 30°, θ ≤ 37.59°.
@@ -129,14 +130,7 @@ fn two_disks_in_a_line_hold_only_to_half_the_rolling_friction() {
     let s = scene(60.0);
     let limit = (60f64.to_radians().tan() / 2.0).atan().to_degrees();
     assert!((limit - 40.893).abs() < 1e-3);
-    assert_eq!(
-        verdict(&s, &branch(&s, 2, limit - 0.5)),
-        Statics::Admissible
-    );
-    assert_eq!(
-        verdict(&s, &branch(&s, 2, limit + 0.5)),
-        Statics::Inadmissible
-    );
+    assert_holds_up_to(&s, 2, limit, 0.5);
     // At θc = 90° any such branch holds.
     let s = scene(90.0);
     assert_eq!(verdict(&s, &branch(&s, 6, 80.0)), Statics::Admissible);
