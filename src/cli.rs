@@ -91,8 +91,8 @@ pub struct SweepArgs {
     /// Run only the runs with index ≡ i (mod n): `i/n`.
     #[arg(long, value_name = "i/n")]
     pub shard: Option<String>,
-    /// Worker threads (default: every core).
-    #[arg(long, value_name = "N")]
+    /// Worker threads (default: every core; at most 1024).
+    #[arg(long, value_name = "N", value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=1024))]
     pub jobs: Option<usize>,
     /// No progress bar.
     #[arg(long, short)]
@@ -120,6 +120,16 @@ impl SweepArgs {
         )?;
         let angles = crate::sweep::parse_angles(&self.theta_c)?;
         let seeds = crate::sweep::parse_seeds(&self.seeds)?;
+        // Every run of a sweep has the base scene's size; the largest
+        // method's runs, as many at once as there are workers.
+        let workers = self
+            .jobs
+            .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+        for &m in &self.methods {
+            let mut s = base.clone();
+            s.method = m;
+            s.check_memory(workers)?;
+        }
         let mut jobs = crate::sweep::jobs(&base, &self.methods, &angles, &seeds)?;
         if let Some(spec) = &self.shard {
             let (i, n) = crate::sweep::parse_shard(spec)?;
@@ -135,12 +145,23 @@ fn run_sweep(a: &SweepArgs) -> Result<()> {
         .num_threads(a.jobs.unwrap_or(0))
         .build()?;
     let report = pool.install(|| crate::sweep::run_sweep(&jobs, &a.out, !a.quiet, None))?;
+    if let Some((line, bytes)) = report.cut {
+        eprintln!(
+            "granrec sweep: cut the incomplete last line {line} ({bytes} bytes) of {}, left by an interrupted run",
+            a.out.display()
+        );
+    }
     eprintln!(
-        "granrec sweep: {} runs, {} already in {}, {} run now{}",
+        "granrec sweep: {} runs, {} already in {}, {} run now{}{}",
         report.total,
         report.skipped,
         a.out.display(),
         report.ran,
+        if report.others > 0 {
+            format!("; {} runs of other sweeps kept", report.others)
+        } else {
+            String::new()
+        },
         if report.canonical {
             "; file complete and in canonical order"
         } else {
@@ -243,6 +264,7 @@ fn base_scene(
 /// Runs one scene headless and reports it.
 pub fn run_one(args: &RunArgs) -> Result<()> {
     let scene = args.scene()?;
+    scene.check_memory(1)?;
     // Open outputs before the work, so a bad path costs nothing.
     let json = args.metrics_json.as_deref().map(Sink::create).transpose()?;
     let json_to_stdout = matches!(json, Some(Sink::Stdout));
@@ -380,8 +402,23 @@ pub fn main_with(cli: Cli) -> Result<()> {
             Ok(())
         }
         Some(Command::Merge(a)) => {
-            let n = crate::sweep::merge(&a.inputs, &a.out)?;
-            eprintln!("granrec merge: {n} runs into {}", a.out.display());
+            let r = crate::sweep::merge(&a.inputs, &a.out)?;
+            for p in &r.torn {
+                eprintln!(
+                    "granrec merge: left out the incomplete last line of {}",
+                    p.display()
+                );
+            }
+            eprintln!(
+                "granrec merge: {} runs into {}{}",
+                r.runs,
+                a.out.display(),
+                if r.duplicates > 0 {
+                    format!(" ({} found twice, kept once)", r.duplicates)
+                } else {
+                    String::new()
+                }
+            );
             Ok(())
         }
     }

@@ -59,12 +59,44 @@ pub struct Group {
 
 /// Groups the records of a results file by (method, θc).
 pub fn groups(path: &Path) -> Result<Vec<Group>> {
-    let (records, _) = crate::sweep::read_results(path)?;
-    if records.is_empty() {
+    let found = crate::sweep::read_results(path)?;
+    if found.runs.is_empty() {
         bail!("no complete run in {}", path.display());
     }
+    // Figures average over seeds: every run must be of one configuration.
+    let config = |v: &Value| {
+        format!(
+            "{} disks, {} d wide, {} substrate",
+            v["particles"],
+            v["width_d"],
+            v["substrate"].as_str().unwrap_or("unknown")
+        )
+    };
+    let first = &found.runs[0];
+    if let Some(other) = found
+        .runs
+        .iter()
+        .find(|r| config(&r.value) != config(&first.value))
+    {
+        bail!(
+            "{} mixes runs of different configurations, which figures would average together: \
+             {} (line {}) and {} (line {}); give each configuration its own results file",
+            path.display(),
+            config(&first.value),
+            first.line,
+            config(&other.value),
+            other.line
+        );
+    }
+    // The same run twice (a file concatenated with itself) counts once.
+    let mut seen = std::collections::HashSet::new();
     let mut by: BTreeMap<(String, i64), Vec<&Value>> = BTreeMap::new();
-    for v in records.values() {
+    for v in found
+        .runs
+        .iter()
+        .filter(|r| seen.insert(r.key.as_str()))
+        .map(|r| &r.value)
+    {
         let m = v["method"].as_str().unwrap_or("?").to_string();
         let t = v["theta_c_deg"]
             .as_f64()
@@ -331,8 +363,9 @@ pub fn log_curves(groups: &[Group], rec: &rerun::RecordingStream) -> Result<()> 
 /// Writes every figure and its CSV into `out`; returns the files written.
 pub fn write_all(results: &Path, out: &Path) -> Result<Vec<String>> {
     register_font();
-    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    // Read and check the results before creating anything.
     let gs = groups(results)?;
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     let methods: Vec<String> = {
         let mut m: Vec<String> = gs.iter().map(|g| g.method.clone()).collect();
         m.dedup();

@@ -420,6 +420,53 @@ impl Scene {
         Ok(())
     }
 
+    /// A rough upper estimate of the memory one run of this scene takes,
+    /// in bytes: per body (deposited and substrate disks) 250 B for CA and
+    /// 2 kB with the CD solver's velocities, contacts and rows (measured
+    /// peaks: 160 MB for 10⁶ CA disks, 6.6 MB for a 3000-disk CA-relax),
+    /// and 32 B per grid cell of a bed at least 0.3 dense.
+    pub fn memory_estimate(&self) -> f64 {
+        let n = self.disks.count as f64;
+        let w = self.box_.width_d;
+        let fixed = match self.substrate.kind {
+            SubstrateKind::Row => w.floor(),
+            SubstrateKind::Floor => 0.0,
+        };
+        let per_body = match self.method {
+            Method::Ca => 250.0,
+            Method::Cd | Method::CaRelax => 2000.0,
+        };
+        let height_d = n * std::f64::consts::FRAC_PI_4 / (0.3 * w) + 2.0;
+        per_body * (n + fixed) + 32.0 * w * (height_d + 1.0)
+    }
+
+    /// Refuses, before any allocation, a scene whose runs (`parallel` of
+    /// them at once) would need more memory than the machine has available
+    /// (`MemAvailable` of /proc/meminfo; no check where it cannot be read).
+    pub fn check_memory(&self, parallel: usize) -> Result<()> {
+        let need = self.memory_estimate() * parallel.max(1) as f64;
+        let Some(avail) = available_memory() else {
+            return Ok(());
+        };
+        if need > avail {
+            bail!(
+                "disks.count (--particles) = {} with box.width_d (--width) = {}: {}{} need \
+                 about {:.1} GB of memory, more than the {:.1} GB available",
+                self.disks.count,
+                self.box_.width_d,
+                if parallel > 1 {
+                    format!("{parallel} {} runs at once", self.method.name())
+                } else {
+                    format!("a {} run would", self.method.name())
+                },
+                if parallel > 1 { " would" } else { "" },
+                need / 1e9,
+                avail / 1e9
+            );
+        }
+        Ok(())
+    }
+
     pub fn diameter(&self) -> f64 {
         self.disks.diameter_m
     }
@@ -438,6 +485,14 @@ impl Scene {
     pub fn seed(&self) -> u64 {
         self.release.seed as u64
     }
+}
+
+/// Available memory in bytes (Linux), if known.
+fn available_memory() -> Option<f64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024.0)
 }
 
 #[cfg(test)]

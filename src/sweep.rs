@@ -1,16 +1,25 @@
 //! Sweeps: methods × critical angles × seeds, run in parallel, each finished
 //! run appended at once to a JSON-lines results file.
 //!
+//! A results file is append-only and never destroyed:
+//! - Only granrec results files are written to: any complete line that is
+//!   not a run record (another program's file, a corrupt line anywhere) is
+//!   an error naming the file and the line, and nothing is written.
 //! - Resuming: a sweep started again on the same file skips every run whose
-//!   key (a SHA-256 of its full scene) is already there; a half-written last
-//!   line (a sweep killed while writing) is detected and cut off first.
+//!   key (a SHA-256 of its full scene) is already there. The one line that
+//!   may be cut is an incomplete last line (no newline) after complete runs,
+//!   which a sweep killed while writing leaves; the cut is reported.
+//! - One sweep at a time per file: a sweep holds an advisory lock on it.
 //! - Canonical order: lines are appended in completion order while the sweep
-//!   runs; once every run of the sweep is present the file is rewritten in
-//!   run order (atomically), so an interrupted-and-resumed sweep ends with the
-//!   same lines as an uninterrupted one (up to each run's `wall_s`).
+//!   runs; once every run of the sweep is present the whole file — every run
+//!   of every sweep it holds, each line byte for byte — is rewritten sorted
+//!   by particles, width, substrate, method, θc, seed and key, through a
+//!   temporary file and a rename. An interrupted-and-resumed sweep ends with
+//!   the same lines as an uninterrupted one (up to each run's `wall_s`).
 //! - Sharding: `--shard i/n` keeps runs whose index ≡ i (mod n), so shards run
 //!   as a Slurm job array or under GNU parallel; `granrec merge` combines the
-//!   shard files into the canonical file of the whole sweep.
+//!   shard files into the canonical file of the whole sweep, and refuses two
+//!   different runs under one key.
 
 use crate::deposition;
 use crate::report;
@@ -23,6 +32,11 @@ use std::collections::BTreeMap;
 use std::io::{BufRead, Seek, Write};
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
+
+/// The most runs one sweep may list (methods × angles × seeds): a million
+/// 1000-disk CA runs take about a quarter of an hour; more is a typo or
+/// belongs in shards of separate sweeps.
+pub const MAX_RUNS: usize = 1_000_000;
 
 /// A list of critical angles: `a,b,c` or an inclusive range `start:stop:step`.
 pub fn parse_angles(spec: &str) -> Result<Vec<f64>> {
@@ -49,8 +63,15 @@ pub fn parse_angles(spec: &str) -> Result<Vec<f64>> {
             .filter(|s| s.is_finite() && *s > 0.0)
             .with_context(|| format!("--theta-c: the step of `{spec}` must be positive"))?;
         ensure!(a <= b, "--theta-c: empty range `{spec}` (start after stop)");
-        let n = ((b - a) / step + 1e-9).floor() as usize;
-        (0..=n).map(|k| a + k as f64 * step).collect()
+        // Count before allocating: a tiny step must not become a huge list.
+        let n = ((b - a) / step + 1e-9).floor();
+        ensure!(
+            n < MAX_RUNS as f64,
+            "--theta-c: `{spec}` gives {n:.3e} angles, more than a sweep may hold ({MAX_RUNS})"
+        );
+        (0..=n as usize)
+            .map(|k| (a + k as f64 * step).min(b))
+            .collect()
     } else {
         spec.split(',')
             .filter(|s| !s.trim().is_empty())
@@ -68,17 +89,25 @@ pub fn parse_seeds(spec: &str) -> Result<Vec<i64>> {
         let v: i64 = s
             .trim()
             .parse()
-            .with_context(|| format!("--seeds: `{s}` is not an integer"))?;
+            .with_context(|| format!("--seeds: `{}` is not an integer", s.trim()))?;
         ensure!(v >= 0, "--seeds: {v} is negative");
         Ok(v)
     };
-    let out: Vec<i64> = if let Some((a, b)) = spec.split_once("..") {
-        (num(a)?..num(b)?).collect()
-    } else {
-        (0..num(spec)?).collect()
+    let (a, b) = match spec.split_once("..") {
+        Some((a, b)) => (num(a)?, num(b)?),
+        None => (0, num(spec)?),
     };
-    ensure!(!out.is_empty(), "--seeds: no seed in `{spec}`");
-    Ok(out)
+    ensure!(
+        a < b,
+        "--seeds: no seed in `{spec}` (an empty or reversed range)"
+    );
+    // Count before allocating.
+    ensure!(
+        (b - a) as u64 <= MAX_RUNS as u64,
+        "--seeds: `{spec}` lists {} seeds, more than a sweep may hold ({MAX_RUNS})",
+        b - a
+    );
+    Ok((a..b).collect())
 }
 
 /// `i/n` with 0 ≤ i < n.
@@ -109,9 +138,24 @@ pub fn scene_key(scene: &Scene) -> String {
     h.iter().take(16).map(|b| format!("{b:02x}")).collect()
 }
 
-/// Every run of the sweep, in canonical order (method, angle, seed).
+/// Every run of the sweep, in run order (method, angle, seed): the order of
+/// `index`. The same run listed twice (`--theta-c 10,10`, `--methods ca,ca`)
+/// is an error, and so is a sweep of more than [`MAX_RUNS`] runs (counted
+/// before anything is built).
 pub fn jobs(base: &Scene, methods: &[Method], angles: &[f64], seeds: &[i64]) -> Result<Vec<Job>> {
-    let mut out = Vec::new();
+    let total = methods
+        .len()
+        .saturating_mul(angles.len())
+        .saturating_mul(seeds.len());
+    ensure!(
+        total <= MAX_RUNS,
+        "--methods × --theta-c × --seeds: {} × {} × {} = {total} runs, more than a sweep may hold ({MAX_RUNS}); split it into several sweeps",
+        methods.len(),
+        angles.len(),
+        seeds.len()
+    );
+    let mut out = Vec::with_capacity(total);
+    let mut seen = std::collections::HashSet::with_capacity(total);
     for &m in methods {
         for &t in angles {
             for &seed in seeds {
@@ -121,6 +165,11 @@ pub fn jobs(base: &Scene, methods: &[Method], angles: &[f64], seeds: &[i64]) -> 
                 s.release.seed = seed;
                 s.validate()?;
                 let key = scene_key(&s);
+                ensure!(
+                    seen.insert(key.clone()),
+                    "the sweep lists the run {} θc = {t} seed {seed} twice (a repeated --methods or --theta-c value)",
+                    m.name()
+                );
                 out.push(Job {
                     index: out.len(),
                     scene: s,
@@ -132,40 +181,141 @@ pub fn jobs(base: &Scene, methods: &[Method], angles: &[f64], seeds: &[i64]) -> 
     Ok(out)
 }
 
-/// Reads a results file: the complete records by key, and the byte length
-/// of its valid prefix (a torn last line is not part of it).
-pub fn read_results(path: &Path) -> Result<(BTreeMap<String, Value>, u64)> {
-    let mut done = BTreeMap::new();
+/// One complete line of a results file.
+#[derive(Clone, Debug)]
+pub struct Run {
+    /// Its line number in the file (from 1).
+    pub line: usize,
+    pub key: String,
+    /// The line exactly as it is in the file, without its newline: a
+    /// rewrite copies it byte for byte.
+    pub text: String,
+    pub value: Value,
+}
+
+/// What a results file holds.
+#[derive(Debug, Default)]
+pub struct Results {
+    /// Every complete run, in file order.
+    pub runs: Vec<Run>,
+    /// Byte length of the complete lines.
+    pub complete_len: u64,
+    /// An incomplete last line (no newline), as a run killed while writing
+    /// leaves it: its line number and length in bytes. It is not a run.
+    pub torn: Option<(usize, u64)>,
+}
+
+impl Results {
+    pub fn keys(&self) -> std::collections::HashSet<&str> {
+        self.runs.iter().map(|r| r.key.as_str()).collect()
+    }
+}
+
+/// Why a line is not a run record, or `None` when it is one: a JSON object
+/// with a 32-hex-digit `key`, a `granrec_version` and the `scene`.
+fn not_a_record(v: &Value) -> Option<&'static str> {
+    let Some(o) = v.as_object() else {
+        return Some("not a JSON object");
+    };
+    let key_ok = o
+        .get("key")
+        .and_then(Value::as_str)
+        .is_some_and(|k| k.len() == 32 && k.bytes().all(|b| b.is_ascii_hexdigit()));
+    if !key_ok {
+        return Some("no granrec run key");
+    }
+    if !o.get("granrec_version").is_some_and(Value::is_string) {
+        return Some("no granrec_version");
+    }
+    if !o.get("scene").is_some_and(Value::is_object) {
+        return Some("no scene");
+    }
+    None
+}
+
+/// Reads a results file. Every complete line must be a granrec run record:
+/// anything else (another program's file, a corrupt line anywhere) is an
+/// error naming the file and the line, and the file is not touched. Only
+/// an incomplete last line that begins like a record, after at least one
+/// complete run, is taken for a line torn by an interrupted run (`torn`).
+/// A file that does not exist is empty.
+pub fn read_results(path: &Path) -> Result<Results> {
     let f = match std::fs::File::open(path) {
         Ok(f) => f,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok((done, 0)),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Results::default()),
         Err(e) => return Err(e).with_context(|| format!("cannot read results {}", path.display())),
     };
+    read_results_from(f, path)
+}
+
+fn read_results_from(mut f: std::fs::File, path: &Path) -> Result<Results> {
+    let name = path.display();
+    // A clone of a file open elsewhere shares its offset: read from the start.
+    f.seek(std::io::SeekFrom::Start(0))
+        .with_context(|| format!("reading {name}"))?;
+    ensure!(
+        !f.metadata().is_ok_and(|m| m.is_dir()),
+        "results file {name} is a directory"
+    );
     let mut reader = std::io::BufReader::new(f);
-    let mut good = 0u64;
-    let mut line = String::new();
-    loop {
-        line.clear();
+    let mut out = Results::default();
+    let mut buf = Vec::new();
+    for line in 1.. {
+        buf.clear();
         let n = reader
-            .read_line(&mut line)
-            .with_context(|| format!("reading {}", path.display()))?;
+            .read_until(b'\n', &mut buf)
+            .with_context(|| format!("reading {name}"))?;
         if n == 0 {
             break;
         }
-        // A line counts only when complete (newline-terminated) and valid.
-        let Some(text) = line.strip_suffix('\n') else {
+        let complete = buf.last() == Some(&b'\n');
+        if !complete {
+            ensure!(
+                !out.runs.is_empty(),
+                "{name} is not a granrec results file: it holds no complete run, only an \
+                 incomplete line (if a sweep was killed while writing its first run, remove \
+                 the file to start again)"
+            );
+            ensure!(
+                buf.starts_with(b"{"),
+                "{name} line {line}: not a granrec run record (an incomplete last line that is \
+                 not JSON); the file is left as it is"
+            );
+            out.torn = Some((line, n as u64));
             break;
-        };
-        let Ok(v) = serde_json::from_str::<Value>(text) else {
-            break;
-        };
-        let Some(key) = v.get("key").and_then(Value::as_str) else {
-            break;
-        };
-        done.insert(key.to_string(), v);
-        good += n as u64;
+        }
+        let text = std::str::from_utf8(&buf[..n - 1]);
+        let parsed = text
+            .map_err(|_| "not UTF-8".to_string())
+            .and_then(|t| serde_json::from_str::<Value>(t).map_err(|e| e.to_string()))
+            .and_then(|v| match not_a_record(&v) {
+                None => Ok(v),
+                Some(why) => Err(why.to_string()),
+            });
+        match parsed {
+            Ok(value) => {
+                let key = value["key"].as_str().unwrap_or_default().to_string();
+                out.runs.push(Run {
+                    line,
+                    key,
+                    text: text.unwrap_or_default().to_string(),
+                    value,
+                });
+                out.complete_len += n as u64;
+            }
+            Err(why) if out.runs.is_empty() => {
+                bail!(
+                    "{name} is not a granrec results file: line {line} is not a run record ({why})"
+                )
+            }
+            Err(why) => {
+                bail!(
+                    "{name} line {line}: not a granrec run record ({why}); the file is left as it is"
+                )
+            }
+        }
     }
-    Ok((done, good))
+    Ok(out)
 }
 
 /// What a sweep did.
@@ -174,28 +324,81 @@ pub struct SweepReport {
     pub total: usize,
     pub skipped: usize,
     pub ran: usize,
+    /// Runs of other sweeps found in the file (kept).
+    pub others: usize,
     pub canonical: bool,
+    /// A torn last line that was cut off: its line number and length.
+    pub cut: Option<(usize, u64)>,
+}
+
+/// The results file, open for appending and locked against a second
+/// sweep on the same file (advisory lock; released when dropped).
+fn open_locked(out: &Path) -> Result<std::fs::File> {
+    let name = out.display();
+    ensure!(!out.is_dir(), "results file {name} is a directory");
+    for _ in 0..10 {
+        let f = std::fs::OpenOptions::new()
+            .read(true)
+            .append(true)
+            .create(true)
+            .open(out)
+            .with_context(|| format!("cannot write results {name}"))?;
+        match f.try_lock() {
+            Ok(()) => {}
+            Err(std::fs::TryLockError::WouldBlock) => bail!(
+                "another granrec sweep is writing {name} (the file is locked); wait for it or use another --out"
+            ),
+            Err(std::fs::TryLockError::Error(e)) => {
+                return Err(e).with_context(|| format!("cannot lock results {name}"));
+            }
+        }
+        // A sweep that finished meanwhile may have renamed its canonical
+        // file over the path: the lock is then on the old file. Try again.
+        if same_file(&f, out) {
+            return Ok(f);
+        }
+    }
+    bail!("results file {name} keeps being replaced by another process")
+}
+
+#[cfg(unix)]
+fn same_file(f: &std::fs::File, path: &Path) -> bool {
+    use std::os::unix::fs::MetadataExt;
+    match (f.metadata(), std::fs::metadata(path)) {
+        (Ok(a), Ok(b)) => a.dev() == b.dev() && a.ino() == b.ino(),
+        _ => false,
+    }
+}
+
+#[cfg(not(unix))]
+fn same_file(_: &std::fs::File, _: &Path) -> bool {
+    true
 }
 
 /// Runs the jobs not yet in `out`, appending each result as it finishes.
+/// The file must be empty, absent or a granrec results file (it may hold
+/// other sweeps' runs: they are kept); see [`read_results`].
 pub fn run_sweep(
     jobs: &[Job],
     out: &Path,
     progress: bool,
     stop_after: Option<usize>,
 ) -> Result<SweepReport> {
-    let (done, good) = read_results(out)?;
+    // Check the file before creating or locking anything.
+    read_results(out)?;
+    let file = open_locked(out)?;
+    let found = read_results_from(file.try_clone()?, out)?;
+    let done = found.keys();
     // Cut a torn last line before appending.
-    let mut file = std::fs::OpenOptions::new()
-        .create(true)
-        .read(true)
-        .write(true)
-        .truncate(false)
-        .open(out)
-        .with_context(|| format!("cannot write results {}", out.display()))?;
-    file.set_len(good)?;
-    file.seek(std::io::SeekFrom::End(0))?;
-    let pending: Vec<&Job> = jobs.iter().filter(|j| !done.contains_key(&j.key)).collect();
+    if found.torn.is_some() {
+        file.set_len(found.complete_len)
+            .with_context(|| format!("cutting the incomplete last line of {}", out.display()))?;
+    }
+    let mine: std::collections::HashSet<&str> = jobs.iter().map(|j| j.key.as_str()).collect();
+    let pending: Vec<&Job> = jobs
+        .iter()
+        .filter(|j| !done.contains(j.key.as_str()))
+        .collect();
     let pending: Vec<&Job> = match stop_after {
         Some(n) => pending.into_iter().take(n).collect(),
         None => pending,
@@ -204,7 +407,13 @@ pub fn run_sweep(
         total: jobs.len(),
         skipped: jobs.len() - pending.len(),
         ran: 0,
+        others: found
+            .runs
+            .iter()
+            .filter(|r| !mine.contains(r.key.as_str()))
+            .count(),
         canonical: false,
+        cut: found.torn,
     };
     let bar = indicatif::ProgressBar::new(pending.len() as u64);
     if progress {
@@ -225,8 +434,9 @@ pub fn run_sweep(
             let line = record_line(job, &run)?;
             let mut w = writer
                 .lock()
-                .expect("the writer lock is never poisoned by a panic-free write");
-            w.write_all(line.as_bytes())?;
+                .map_err(|_| anyhow::anyhow!("a results writer failed"))?;
+            w.write_all(line.as_bytes())
+                .with_context(|| format!("appending to {}", out.display()))?;
             w.flush()?;
             bar.inc(1);
             bar.set_message(format!(
@@ -239,16 +449,22 @@ pub fn run_sweep(
         })
         .collect();
     bar.finish_and_clear();
+    let file = writer
+        .into_inner()
+        .map_err(|_| anyhow::anyhow!("a results writer failed"))?;
     for r in results {
         r?;
         report.ran += 1;
     }
-    // Every run of the sweep present: rewrite in canonical order.
-    let (done, _) = read_results(out)?;
-    if jobs.iter().all(|j| done.contains_key(&j.key)) {
-        write_canonical(out, jobs.iter().map(|j| &done[&j.key]))?;
+    // Every run of the sweep present: rewrite the whole file, every run of
+    // every sweep in it, in canonical order (still under the lock).
+    let now = read_results_from(file.try_clone()?, out)?;
+    let keys = now.keys();
+    if jobs.iter().all(|j| keys.contains(j.key.as_str())) {
+        write_canonical(out, now.runs)?;
         report.canonical = true;
     }
+    drop(file);
     Ok(report)
 }
 
@@ -267,38 +483,113 @@ fn record_line(job: &Job, run: &deposition::RunOutput) -> Result<String> {
     Ok(line)
 }
 
-fn write_canonical<'a>(out: &Path, records: impl Iterator<Item = &'a Value>) -> Result<()> {
+/// The canonical order of the runs of a results file, whatever sweeps they
+/// come from: by particle count, box width, substrate, then method name,
+/// θc, seed and finally key (so two runs that agree on all of these still
+/// have one order). A single sweep listed in ascending order (`--methods
+/// ca,cd --theta-c 0:90:10`) comes out in its run order.
+fn canonical_order(a: &Value, b: &Value) -> std::cmp::Ordering {
+    let num = |v: &Value, k: &str| v[k].as_f64().unwrap_or(f64::NEG_INFINITY);
+    let text = |v: &Value, k: &str| v[k].as_str().unwrap_or_default().to_string();
+    num(a, "particles")
+        .total_cmp(&num(b, "particles"))
+        .then(num(a, "width_d").total_cmp(&num(b, "width_d")))
+        .then(text(a, "substrate").cmp(&text(b, "substrate")))
+        .then(text(a, "method").cmp(&text(b, "method")))
+        .then(num(a, "theta_c_deg").total_cmp(&num(b, "theta_c_deg")))
+        .then(num(a, "seed").total_cmp(&num(b, "seed")))
+        .then(text(a, "key").cmp(&text(b, "key")))
+}
+
+/// Writes every run, byte for byte, in canonical order, to a temporary
+/// file beside `out`, then renames it over `out`: `out` is never cut.
+fn write_canonical(out: &Path, mut runs: Vec<Run>) -> Result<()> {
+    runs.sort_by(|a, b| canonical_order(&a.value, &b.value).then(a.line.cmp(&b.line)));
     let mut text = String::new();
-    for v in records {
-        text += &serde_json::to_string(v)?;
+    for r in &runs {
+        text += &r.text;
         text.push('\n');
     }
     crate::output::Sink::create(out)?.commit(text.as_bytes())
 }
 
-/// Combines shard files into one canonical results file (sorted by index;
-/// the same key twice must be the same run).
-pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<usize> {
+/// A run without what legitimately differs between two computations of it
+/// (the wall time, its index in the sweep that made it, the version).
+fn physics(v: &Value) -> Value {
+    let mut v = v.clone();
+    if let Some(o) = v.as_object_mut() {
+        for k in ["wall_s", "index", "granrec_version"] {
+            o.remove(k);
+        }
+    }
+    v
+}
+
+/// What a merge did.
+#[derive(Debug, Default)]
+pub struct MergeReport {
+    pub runs: usize,
+    /// Runs found in more than one input (the same run: kept once).
+    pub duplicates: usize,
+    /// Inputs whose incomplete last line was left out.
+    pub torn: Vec<PathBuf>,
+}
+
+/// Combines results files (shards, or several sweeps) into one new results
+/// file in canonical order. The same key twice must be the same run (equal
+/// but for wall time, index and version): two different runs under one key
+/// are an error naming the key and both files. `out` must not exist unless
+/// it is one of the inputs (its runs are then part of the merge).
+pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeReport> {
     ensure!(!inputs.is_empty(), "merge: no input files");
-    let mut all: BTreeMap<String, Value> = BTreeMap::new();
+    let out_is_input = inputs
+        .iter()
+        .any(|p| p == out || (p.exists() && out.exists() && same_path(p, out)));
+    ensure!(
+        !out.exists() || out_is_input,
+        "merge: --out {} exists; choose a new file, or list it among the inputs to merge into it",
+        out.display()
+    );
+    let mut by_key: BTreeMap<String, (PathBuf, usize)> = BTreeMap::new();
+    let mut all: Vec<Run> = Vec::new();
+    let mut report = MergeReport::default();
     for p in inputs {
         ensure!(p.exists(), "merge: no such file {}", p.display());
-        let (done, _) = read_results(p)?;
-        for (k, v) in done {
-            all.insert(k, v);
+        let found = read_results(p)?;
+        if found.torn.is_some() {
+            report.torn.push(p.clone());
+        }
+        for r in found.runs {
+            if let Some((q, i)) = by_key.get(&r.key) {
+                let first = &all[*i];
+                ensure!(
+                    physics(&first.value) == physics(&r.value),
+                    "merge: two different runs under key {}: {} line {} and {} line {}",
+                    r.key,
+                    q.display(),
+                    first.line,
+                    p.display(),
+                    r.line
+                );
+                report.duplicates += 1;
+                continue;
+            }
+            by_key.insert(r.key.clone(), (p.clone(), all.len()));
+            all.push(r);
         }
     }
-    let mut rows: Vec<&Value> = all.values().collect();
-    rows.sort_by_key(|v| v.get("index").and_then(Value::as_u64).unwrap_or(u64::MAX));
-    for w in rows.windows(2) {
-        if w[0].get("index") == w[1].get("index") {
-            bail!(
-                "merge: two different runs share index {} (shards of different sweeps?)",
-                w[0]["index"]
-            );
-        }
+    // Line numbers break ties only within one file; renumber in input order.
+    for (i, r) in all.iter_mut().enumerate() {
+        r.line = i;
     }
-    let n = rows.len();
-    write_canonical(out, rows.into_iter())?;
-    Ok(n)
+    report.runs = all.len();
+    write_canonical(out, all)?;
+    Ok(report)
+}
+
+fn same_path(a: &Path, b: &Path) -> bool {
+    match (a.canonicalize(), b.canonicalize()) {
+        (Ok(x), Ok(y)) => x == y,
+        _ => false,
+    }
 }

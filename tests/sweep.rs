@@ -75,15 +75,34 @@ fn sweep(out: &Path, extra: &[&str]) {
 
 #[test]
 fn a_sweep_killed_midway_and_resumed_equals_an_uninterrupted_one() {
+    // Runs slow enough (30 000-disk CA beds, tens of ms each, 60 runs on one
+    // worker) that the sweep is still writing when it is killed: the kill
+    // comes once 10 lines are there, and the test checks the sweep was
+    // still running and had not written every run.
+    let args = [
+        "sweep",
+        "--theta-c",
+        "0:90:10",
+        "--seeds",
+        "6",
+        "--particles",
+        "30000",
+        "-q",
+    ];
     let d = dir("resume");
     let whole = d.join("whole.jsonl");
-    sweep(&whole, &["--jobs", "2"]);
+    let o = bin()
+        .args(args)
+        .args(["--out", whole.to_str().unwrap(), "--jobs", "2"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let want = content(&whole);
-    assert_eq!(want.len(), 19 * 8);
-    // Kill a sweep once it has written some lines (SIGKILL: no clean-up).
+    assert_eq!(want.len(), 10 * 6);
+    // Kill a sweep once it has written 10 lines (SIGKILL: no clean-up).
     let part = d.join("part.jsonl");
     let mut child = bin()
-        .args(ARGS)
+        .args(args)
         .args(["--out", part.to_str().unwrap(), "--jobs", "1"])
         .spawn()
         .unwrap();
@@ -91,26 +110,320 @@ fn a_sweep_killed_midway_and_resumed_equals_an_uninterrupted_one() {
     while std::fs::read_to_string(&part)
         .map(|s| s.lines().count())
         .unwrap_or(0)
-        < 20
+        < 10
     {
-        assert!(t0.elapsed().as_secs() < 60);
-        std::thread::sleep(std::time::Duration::from_millis(5));
+        assert!(t0.elapsed().as_secs() < 120, "no 10 lines in 2 minutes");
+        std::thread::sleep(std::time::Duration::from_millis(2));
     }
+    assert!(
+        child.try_wait().unwrap().is_none(),
+        "the sweep finished before it could be killed"
+    );
     child.kill().unwrap();
     child.wait().unwrap();
     let before = std::fs::read_to_string(&part).unwrap();
     let n_before = before.lines().count();
     assert!(
-        n_before >= 20 && n_before < want.len(),
+        n_before >= 10 && n_before < want.len(),
         "killed midway: {n_before} lines"
     );
     // And tear its last line, as a kill during a write would.
     std::fs::write(&part, format!("{before}{{\"anisotropy\":0.5,\"band")).unwrap();
-    sweep(&part, &[]);
+    let o = bin()
+        .args(args)
+        .args(["--out", part.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        err.contains(&format!(
+            "cut the incomplete last line {} (23 bytes)",
+            n_before + 1
+        )),
+        "the cut is reported: {err}"
+    );
     same(
         &content(&part),
         &want,
         "resumed sweep against the uninterrupted one",
+    );
+}
+
+/// Runs `granrec ARGS`; returns (success, stderr).
+fn granrec(args: &[&str]) -> (bool, String) {
+    let o = bin().args(args).output().unwrap();
+    (
+        o.status.success(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+/// Asserts a refusal: non-zero exit, one line on stderr containing `needle`.
+fn refused(args: &[&str], needle: &str) -> String {
+    let (ok, err) = granrec(args);
+    assert!(!ok, "{args:?} succeeded: {err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
+    assert!(!err.contains("panicked"), "{args:?}: {err}");
+    assert!(err.contains(needle), "{args:?}: `{needle}` not in {err}");
+    err
+}
+
+/// Names in a directory (to see that nothing, not even a temporary file,
+/// was left beside a refused file).
+fn names(d: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(d)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+const SMALL: [&str; 4] = ["sweep", "--width", "8", "-q"];
+
+/// A sweep of 60-disk CA runs 8 d wide, unless `extra` sets `--particles`.
+fn small_sweep(out: &Path, extra: &[&str]) -> String {
+    let mut args: Vec<&str> = SMALL.to_vec();
+    if !extra.contains(&"--particles") {
+        args.extend(["--particles", "60"]);
+    }
+    args.extend(["--out", out.to_str().unwrap()]);
+    args.extend(extra);
+    let (ok, err) = granrec(&args);
+    assert!(ok, "{args:?}: {err}");
+    err
+}
+
+#[test]
+fn a_sweep_pointed_at_a_file_that_is_not_a_results_file_leaves_it_byte_identical() {
+    let d = dir("foreign");
+    let readme = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).unwrap();
+    let cases: Vec<(&str, Vec<u8>, &str)> = vec![
+        ("README.md", readme, "is not a granrec results file: line 1"),
+        (
+            "data.csv",
+            b"a,b\n1,2\n".to_vec(),
+            "is not a granrec results file: line 1",
+        ),
+        (
+            "other.jsonl",
+            b"{\"id\":1,\"value\":2}\n{\"id\":2,\"value\":3}\n".to_vec(),
+            "no granrec run key",
+        ),
+        // A lone line without a newline is not taken for a torn run.
+        (
+            "partial.jsonl",
+            b"{\"id\":1,\"val".to_vec(),
+            "holds no complete run",
+        ),
+        (
+            "binary.dat",
+            vec![0u8, 159, 146, 150, b'\n', 7],
+            "is not a granrec results file",
+        ),
+    ];
+    for (name, bytes, needle) in cases {
+        let p = d.join(name);
+        std::fs::write(&p, &bytes).unwrap();
+        let listing = names(&d);
+        let mut args: Vec<&str> = SMALL.to_vec();
+        args.extend([
+            "--seeds",
+            "1",
+            "--theta-c",
+            "40",
+            "--out",
+            p.to_str().unwrap(),
+        ]);
+        let err = refused(&args, needle);
+        assert!(err.contains(name), "the error names the file: {err}");
+        assert_eq!(std::fs::read(&p).unwrap(), bytes, "{name} was changed");
+        assert_eq!(names(&d), listing, "{name}: something was written");
+    }
+}
+
+#[test]
+fn a_corrupt_line_in_the_middle_is_reported_and_nothing_is_cut() {
+    let d = dir("corrupt");
+    let p = d.join("res.jsonl");
+    small_sweep(&p, &["--theta-c", "0,40", "--seeds", "3"]);
+    let text = std::fs::read_to_string(&p).unwrap();
+    assert_eq!(text.lines().count(), 6);
+    // Line 3 damaged (a disk error, a bad edit), complete lines after it.
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    lines[2] = lines[2][..lines[2].len() / 2].to_string();
+    let bad = lines.join("\n") + "\n";
+    std::fs::write(&p, &bad).unwrap();
+    // A sweep with a run still to do, so that it would write.
+    let mut args: Vec<&str> = SMALL.to_vec();
+    args.extend(["--theta-c", "0,40,80", "--seeds", "3"]);
+    args.extend(["--out", p.to_str().unwrap()]);
+    let err = refused(&args, "line 3: not a granrec run record");
+    assert!(err.contains("res.jsonl"), "{err}");
+    assert_eq!(
+        std::fs::read_to_string(&p).unwrap(),
+        bad,
+        "the file changed"
+    );
+    // Figures and merge refuse it too.
+    let figs = d.join("figs");
+    refused(
+        &[
+            "figures",
+            p.to_str().unwrap(),
+            "--out",
+            figs.to_str().unwrap(),
+        ],
+        "line 3",
+    );
+    assert!(!figs.exists());
+    refused(
+        &[
+            "merge",
+            "--out",
+            d.join("m.jsonl").to_str().unwrap(),
+            p.to_str().unwrap(),
+        ],
+        "line 3",
+    );
+    assert!(!d.join("m.jsonl").exists());
+}
+
+#[test]
+fn two_sweeps_sharing_a_file_both_survive_completion() {
+    let d = dir("shared");
+    let p = d.join("res.jsonl");
+    let a = d.join("a.jsonl");
+    let b = d.join("b.jsonl");
+    small_sweep(&a, &["--theta-c", "0,10", "--seeds", "2"]);
+    small_sweep(&b, &["--theta-c", "20", "--seeds", "3"]);
+    // A, then B, then A again, on one file: each completes and rewrites it.
+    small_sweep(&p, &["--theta-c", "0,10", "--seeds", "2"]);
+    let err = small_sweep(&p, &["--theta-c", "20", "--seeds", "3"]);
+    assert!(err.contains("4 runs of other sweeps kept"), "{err}");
+    let err = small_sweep(&p, &["--theta-c", "0,10", "--seeds", "2"]);
+    assert!(err.contains("4 already in"), "{err}");
+    // A sweep of another size on the same file survives too.
+    small_sweep(&p, &["--theta-c", "0", "--seeds", "1", "--particles", "30"]);
+    let all = content(&p);
+    assert_eq!(all.len(), 4 + 3 + 1);
+    let mut want = content(&a);
+    want.extend(content(&b));
+    for v in &want {
+        assert!(all.contains(v), "a run of A or B is missing: {}", v["key"]);
+    }
+    // The documented order: particles, width, substrate, method, θc, seed.
+    let order: Vec<(i64, f64, i64)> = all
+        .iter()
+        .map(|v| {
+            (
+                v["particles"].as_i64().unwrap(),
+                v["theta_c_deg"].as_f64().unwrap(),
+                v["seed"].as_i64().unwrap(),
+            )
+        })
+        .collect();
+    let mut sorted = order.clone();
+    sorted.sort_by(|x, y| x.partial_cmp(y).unwrap());
+    assert_eq!(order, sorted);
+    assert_eq!(order[0].0, 30, "the 30-disk run comes first");
+}
+
+#[test]
+fn merge_refuses_two_different_runs_under_one_key() {
+    let d = dir("conflict");
+    let a = d.join("a.jsonl");
+    small_sweep(&a, &["--theta-c", "0,40", "--seeds", "2"]);
+    // The same runs with one metric changed in line 2 (key kept).
+    let text = std::fs::read_to_string(&a).unwrap();
+    let mut lines: Vec<serde_json::Value> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let key = lines[1]["key"].as_str().unwrap().to_string();
+    lines[1]["rho"] = serde_json::json!(0.123);
+    let b = d.join("b.jsonl");
+    let changed: String = lines.iter().map(|v| v.to_string() + "\n").collect();
+    std::fs::write(&b, &changed).unwrap();
+    let out = d.join("merged.jsonl");
+    let err = refused(
+        &[
+            "merge",
+            "--out",
+            out.to_str().unwrap(),
+            a.to_str().unwrap(),
+            b.to_str().unwrap(),
+        ],
+        "two different runs under key",
+    );
+    assert!(
+        err.contains(&key) && err.contains("a.jsonl line 2") && err.contains("b.jsonl line 2"),
+        "names the key and both files: {err}"
+    );
+    assert!(!out.exists(), "a refused merge writes nothing");
+    // The same run twice (up to its wall time) is one run.
+    let (ok, err) = granrec(&[
+        "merge",
+        "--out",
+        out.to_str().unwrap(),
+        a.to_str().unwrap(),
+        a.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    assert!(
+        err.contains("4 runs") && err.contains("4 found twice"),
+        "{err}"
+    );
+    same(&content(&out), &content(&a), "a file merged with itself");
+    // An existing --out that is not an input is not overwritten.
+    let before = std::fs::read(&b).unwrap();
+    refused(
+        &["merge", "--out", b.to_str().unwrap(), a.to_str().unwrap()],
+        "exists",
+    );
+    assert_eq!(std::fs::read(&b).unwrap(), before);
+}
+
+#[test]
+fn figures_refuse_to_average_runs_of_different_sizes() {
+    let d = dir("mixed");
+    let p = d.join("res.jsonl");
+    small_sweep(&p, &["--theta-c", "0,45,90", "--seeds", "2"]);
+    small_sweep(
+        &p,
+        &["--theta-c", "0,45,90", "--seeds", "2", "--particles", "30"],
+    );
+    let figs = d.join("figs");
+    let err = refused(
+        &[
+            "figures",
+            p.to_str().unwrap(),
+            "--out",
+            figs.to_str().unwrap(),
+        ],
+        "mixes runs of different configurations",
+    );
+    assert!(
+        err.contains("30 disks, 8.0 d wide") && err.contains("60 disks, 8.0 d wide"),
+        "{err}"
+    );
+    assert!(!figs.exists(), "nothing written");
+    // Of one width but another substrate: refused as well.
+    let q = d.join("sub.jsonl");
+    small_sweep(&q, &["--theta-c", "0,45", "--seeds", "1"]);
+    small_sweep(
+        &q,
+        &["--theta-c", "0,45", "--seeds", "1", "--substrate", "floor"],
+    );
+    refused(
+        &[
+            "figures",
+            q.to_str().unwrap(),
+            "--out",
+            figs.to_str().unwrap(),
+        ],
+        "floor",
     );
 }
 
@@ -155,6 +468,24 @@ fn bad_sweep_arguments_fail_with_one_line() {
         (vec!["--shard", "2/2"], "--shard"),
         (vec!["--shard", "one/two"], "--shard"),
         (vec!["--particles", "0"], "disks.count"),
+        // Absurd sizes are refused before anything is allocated.
+        (vec!["--theta-c", "0:90:1e-300"], "--theta-c"),
+        (vec!["--seeds", "0..10000000000"], "--seeds"),
+        (vec!["--seeds", "7..3"], "reversed"),
+        (vec!["--theta-c", "10,10"], "twice"),
+        (vec!["--methods", "ca,ca", "--theta-c", "10"], "twice"),
+        (vec!["--jobs", "100000"], "--jobs"),
+        (
+            vec![
+                "--methods",
+                "cd",
+                "--particles",
+                "100000000",
+                "--width",
+                "10000000",
+            ],
+            "--particles",
+        ),
     ] {
         let o = bin()
             .arg("sweep")
@@ -244,9 +575,36 @@ fn figures_of_a_small_sweep_writes_every_png_and_csv() {
     // Both methods appear in the comparison figure's data.
     let f6 = std::fs::read_to_string(figs.join("fig06_rho_theta.csv")).unwrap();
     assert!(f6.lines().any(|l| l.starts_with("ca,")) && f6.lines().any(|l| l.starts_with("cd,")));
+    // Each regime boundary is null or a ρ inside the range of the data.
+    let rhos: Vec<f64> = f6
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(2).unwrap().parse().unwrap())
+        .collect();
+    let (lo, hi) = rhos
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |a, &r| {
+            (a.0.min(r), a.1.max(r))
+        });
     let regimes: Value =
         serde_json::from_str(&std::fs::read_to_string(figs.join("regimes.json")).unwrap()).unwrap();
-    assert!(regimes.get("chaining_to_branching").is_some());
+    for k in [
+        "chaining_to_branching",
+        "branching_to_piling",
+        "z_reaches_4",
+    ] {
+        match &regimes[k] {
+            Value::Null => {}
+            Value::Number(n) => {
+                let x = n.as_f64().unwrap();
+                assert!(
+                    lo < x && x < hi,
+                    "{k} = {x} outside the data's ρ [{lo}, {hi}]"
+                );
+            }
+            v => panic!("{k} = {v} is neither null nor a number"),
+        }
+    }
     // A missing results file is one line and no output.
     let o = bin()
         .args([
@@ -266,4 +624,66 @@ fn figures_of_a_small_sweep_writes_every_png_and_csv() {
         1
     );
     assert!(!d.join("x").exists());
+}
+
+#[test]
+fn regimes_are_read_off_where_the_largest_p_q_and_z_cross() {
+    // A results file made by hand, four angles of known ρ, z and P_q: the
+    // largest P_q is at q = 2, 3, 4, 4 and z crosses 4 between the last two,
+    // so the boundaries are the midpoints 0.575, 0.7 and 0.8 (each could come
+    // out null, misplaced or swapped).
+    let d = dir("regimes");
+    let p = d.join("res.jsonl");
+    let groups = [
+        (0.0, 0.85, 4.2, 4),
+        (30.0, 0.75, 3.9, 4),
+        (60.0, 0.65, 3.5, 3),
+        (90.0, 0.5, 3.0, 2),
+    ];
+    let mut text = String::new();
+    for (i, (t, rho, z, q)) in groups.into_iter().enumerate() {
+        for seed in 0..2 {
+            let mut p_q = vec![0.05; 7];
+            p_q[q] = 0.7;
+            let v = serde_json::json!({
+                "key": format!("{:032x}", 2 * i + seed),
+                "granrec_version": "test",
+                "scene": {},
+                "index": 2 * i + seed,
+                "method": "ca",
+                "particles": 100,
+                "width_d": 10.0,
+                "substrate": "row",
+                "theta_c_deg": t,
+                "seed": seed,
+                // ±0.001 around the mean over the two seeds.
+                "rho": rho + if seed == 0 { 0.001 } else { -0.001 },
+                "z": z,
+                "anisotropy": 0.3,
+                "theta1_deg": 30.0,
+                "p_q": p_q,
+                "p_theta": vec![0.5; 36],
+            });
+            text += &(v.to_string() + "\n");
+        }
+    }
+    std::fs::write(&p, text).unwrap();
+    let figs = d.join("figs");
+    let (ok, err) = granrec(&[
+        "figures",
+        p.to_str().unwrap(),
+        "--out",
+        figs.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let r: Value =
+        serde_json::from_str(&std::fs::read_to_string(figs.join("regimes.json")).unwrap()).unwrap();
+    for (k, want) in [
+        ("chaining_to_branching", 0.575),
+        ("branching_to_piling", 0.7),
+        ("z_reaches_4", 0.8),
+    ] {
+        let got = r[k].as_f64().unwrap_or_else(|| panic!("{k} = {}", r[k]));
+        assert!((got - want).abs() < 1e-12, "{k} = {got}, want {want}");
+    }
 }
