@@ -17,6 +17,7 @@ use crate::cd::{self, CdStats, Solver};
 use crate::deposition;
 use crate::metrics::Metrics;
 use crate::observer::Observer;
+use crate::output::Csv;
 use crate::scene::{Method, Scene};
 use anyhow::{Context, Result};
 use plotters::prelude::*;
@@ -350,9 +351,22 @@ fn accuracy(size: &Size, out: &Path, md: &mut String) -> Result<Vec<AccRow>> {
         md,
         "| knob | value | CPU (s) | steps | sweeps/step | unconverged steps | law residual | force residual | overlap (d) | ρ | \\|Δρ\\| | \\|Δz\\| | \\|Δa\\| |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|"
     );
-    let mut csv = String::from(
-        "knob,value,default,cpu_s,steps,sweeps_per_step,unconverged_fraction,law_residual,force_residual,overlap_d,rho,d_rho,d_z,d_a\n",
-    );
+    let mut csv = Csv::new(&[
+        "knob",
+        "value",
+        "default",
+        "cpu_s",
+        "steps",
+        "sweeps_per_step",
+        "unconverged_fraction",
+        "law_residual",
+        "force_residual",
+        "overlap_d",
+        "rho",
+        "d_rho",
+        "d_z",
+        "d_a",
+    ])?;
     for a in &rows {
         let b = |s: String| if a.is_default { format!("**{s}**") } else { s };
         let _ = writeln!(
@@ -372,26 +386,24 @@ fn accuracy(size: &Size, out: &Path, md: &mut String) -> Result<Vec<AccRow>> {
             a.d_z,
             a.d_a
         );
-        let _ = writeln!(
-            csv,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-            a.knob,
-            a.value,
-            a.is_default,
-            a.cpu_s,
-            a.steps,
-            a.sweeps_per_step,
-            a.unconverged,
-            a.law_residual,
-            a.force_residual,
-            a.overlap_d,
-            a.rho,
-            a.d_rho,
-            a.d_z,
-            a.d_a
-        );
+        csv.row([
+            a.knob.to_string(),
+            a.value.to_string(),
+            a.is_default.to_string(),
+            a.cpu_s.to_string(),
+            a.steps.to_string(),
+            a.sweeps_per_step.to_string(),
+            a.unconverged.to_string(),
+            a.law_residual.to_string(),
+            a.force_residual.to_string(),
+            a.overlap_d.to_string(),
+            a.rho.to_string(),
+            a.d_rho.to_string(),
+            a.d_z.to_string(),
+            a.d_a.to_string(),
+        ])?;
     }
-    write_file(&out.join("bench/accuracy.csv"), &csv)?;
+    write_file(&out.join("bench/accuracy.csv"), csv)?;
     pareto(
         &out.join("bench/pareto.png"),
         &rows,
@@ -494,7 +506,14 @@ fn ca_scaling(size: &Size, out: &Path, md: &mut String) -> Result<()> {
          (32 d per 1000 disks, so the bed keeps the height of a 1000-disk bed).\n\n\
          | N | box | θc | CPU (s) | ns / disk | relaxation steps / disk |\n|---|---|---|---|---|---|"
     );
-    let mut csv = String::from("n,width_d,theta_c,cpu_s,ns_per_disk,steps_per_disk\n");
+    let mut csv = Csv::new(&[
+        "n",
+        "width_d",
+        "theta_c",
+        "cpu_s",
+        "ns_per_disk",
+        "steps_per_disk",
+    ])?;
     let mut cases = Vec::new();
     let mut n = 1000;
     while n <= size.ca_max {
@@ -538,14 +557,16 @@ fn ca_scaling(size: &Size, out: &Path, md: &mut String) -> Result<()> {
             cpu / n as f64 * 1e9,
             steps as f64 / n as f64
         );
-        let _ = writeln!(
-            csv,
-            "{n},{w},{tc},{cpu},{},{}",
-            cpu / n as f64 * 1e9,
-            steps as f64 / n as f64
-        );
+        csv.row([
+            n.to_string(),
+            w.to_string(),
+            tc.to_string(),
+            cpu.to_string(),
+            (cpu / n as f64 * 1e9).to_string(),
+            (steps as f64 / n as f64).to_string(),
+        ])?;
     }
-    write_file(&out.join("bench/ca_scaling.csv"), &csv)?;
+    write_file(&out.join("bench/ca_scaling.csv"), csv)?;
     Ok(())
 }
 
@@ -574,9 +595,18 @@ fn cd_scaling(size: &Size, out: &Path, md: &mut String) -> Result<()> {
          defaults):\n\n| N | CPU (s) | steps | steps / disk | sweeps / step | contacts | visits / \
          sweep | ns / visit | CPU / step (ms) |\n|---|---|---|---|---|---|---|---|---|"
     );
-    let mut csv = String::from("kind,n,width_d,cpu_s,steps,sweeps_per_step,contacts,visits\n");
+    let mut csv = Csv::new(&[
+        "kind",
+        "n",
+        "width_d",
+        "cpu_s",
+        "steps",
+        "sweeps_per_step",
+        "contacts",
+        "visits",
+    ])?;
     let row =
-        |md: &mut String, csv: &mut String, kind: &str, n: i64, w: f64, cpu: f64, st: &CdStats| {
+        |md: &mut String, csv: &mut Csv, kind: &str, n: i64, w: f64, cpu: f64, st: &CdStats| {
             let visits_per_sweep = st.visits as f64 / st.sweeps.max(1) as f64;
             let _ = writeln!(
                 md,
@@ -598,11 +628,16 @@ fn cd_scaling(size: &Size, out: &Path, md: &mut String) -> Result<()> {
                 cpu / st.visits.max(1) as f64 * 1e9,
                 cpu / st.steps.max(1) as f64 * 1e3
             );
-            let _ = writeln!(
-                csv,
-                "{kind},{n},{w},{cpu},{},{},{},{}",
-                st.steps, st.mean_sweeps_per_step, st.mean_contacts, st.visits
-            );
+            csv.row([
+                kind.to_string(),
+                n.to_string(),
+                w.to_string(),
+                cpu.to_string(),
+                st.steps.to_string(),
+                st.mean_sweeps_per_step.to_string(),
+                st.mean_contacts.to_string(),
+                st.visits.to_string(),
+            ])
         };
     for &n in size.cd_full {
         progress(&format!("CD deposition: {n} disks"));
@@ -610,7 +645,7 @@ fn cd_scaling(size: &Size, out: &Path, md: &mut String) -> Result<()> {
         s.method = Method::Cd;
         s.disks.count = n;
         let r = cd_run(&s)?;
-        row(md, &mut csv, "deposition", n, 32.0, r.cpu_s, &r.stats);
+        row(md, &mut csv, "deposition", n, 32.0, r.cpu_s, &r.stats)?;
     }
     let _ = writeln!(
         md,
@@ -622,7 +657,7 @@ fn cd_scaling(size: &Size, out: &Path, md: &mut String) -> Result<()> {
     for &n in size.cd_step_beds {
         progress(&format!("CD steps on a {n}-disk bed"));
         let (cpu, st) = cd_step_cost(n, 40)?;
-        row(md, &mut csv, "relax-40-steps", n, 32.0, cpu, &st);
+        row(md, &mut csv, "relax-40-steps", n, 32.0, cpu, &st)?;
     }
     let _ = writeln!(
         md,
@@ -645,9 +680,9 @@ fn cd_scaling(size: &Size, out: &Path, md: &mut String) -> Result<()> {
             w,
             r.cpu_s,
             &r.stats,
-        );
+        )?;
     }
-    write_file(&out.join("bench/cd_scaling.csv"), &csv)?;
+    write_file(&out.join("bench/cd_scaling.csv"), csv)?;
     Ok(())
 }
 
@@ -665,9 +700,18 @@ fn solver_choice(size: &Size, out: &Path, md: &mut String) -> Result<()> {
          |\n|---|---|---|---|---|---|---|---|---|",
         size.solver_disks, size.acc_width_d, size.seeds
     );
-    let mut csv = String::from(
-        "theta_c,krylov,default,seed,cpu_s,steps,sweeps_per_step,unconverged_steps,rho_ca,rho_cd\n",
-    );
+    let mut csv = Csv::new(&[
+        "theta_c",
+        "krylov",
+        "default",
+        "seed",
+        "cpu_s",
+        "steps",
+        "sweeps_per_step",
+        "unconverged_steps",
+        "rho_ca",
+        "rho_cd",
+    ])?;
     for &tc in size.solver_angles {
         for krylov in [false, true] {
             progress(&format!("CD solver: θc = {tc}°, CG steps {krylov}"));
@@ -691,11 +735,18 @@ fn solver_choice(size: &Size, out: &Path, md: &mut String) -> Result<()> {
                 let r = cd_run(&s)?;
                 let rho_cd = r.metrics.rho.unwrap_or(f64::NAN);
                 let st = &r.stats;
-                let _ = writeln!(
-                    csv,
-                    "{tc},{krylov},{is_default},{seed},{},{},{},{},{rho_ca},{rho_cd}",
-                    r.cpu_s, st.steps, st.mean_sweeps_per_step, st.unconverged_steps
-                );
+                csv.row([
+                    tc.to_string(),
+                    krylov.to_string(),
+                    is_default.to_string(),
+                    seed.to_string(),
+                    r.cpu_s.to_string(),
+                    st.steps.to_string(),
+                    st.mean_sweeps_per_step.to_string(),
+                    st.unconverged_steps.to_string(),
+                    rho_ca.to_string(),
+                    rho_cd.to_string(),
+                ])?;
                 let n = size.seeds as f64;
                 cpu += r.cpu_s / n;
                 steps += st.steps as f64 / n;
@@ -726,7 +777,7 @@ fn solver_choice(size: &Size, out: &Path, md: &mut String) -> Result<()> {
             );
         }
     }
-    write_file(&out.join("bench/solver.csv"), &csv)?;
+    write_file(&out.join("bench/solver.csv"), csv)?;
     Ok(())
 }
 
@@ -766,7 +817,7 @@ fn effects(size: &Size, out: &Path, md: &mut String) -> Result<()> {
          local solve but in the normal target, one relative velocity per contact per step):\n\n| law | rows solved | ns / \
          solve |\n|---|---|---|"
     );
-    let mut csv = String::from("what,case,ns_or_cpu_s,steps,sweeps_per_step\n");
+    let mut csv = Csv::new(&["what", "case", "ns_or_cpu_s", "steps", "sweeps_per_step"])?;
     let laws = [
         (
             "no rolling, no sliding (θc = 0)",
@@ -808,7 +859,7 @@ fn effects(size: &Size, out: &Path, md: &mut String) -> Result<()> {
     for (name, rows, law) in laws {
         let ns = local_solve_ns(&law, size.repeats);
         let _ = writeln!(md, "| {name} | {rows} | {ns:.1} |");
-        let _ = writeln!(csv, "local,{name},{ns},,");
+        csv.row(["local", name, ns.to_string().as_str(), "", ""])?;
     }
     let _ = writeln!(
         md,
@@ -868,16 +919,22 @@ fn effects(size: &Size, out: &Path, md: &mut String) -> Result<()> {
             "| {name} | {cpu:.3} | {steps} | {sps} | {:.4} |",
             o.metrics.rho.unwrap_or(f64::NAN)
         );
-        let _ = writeln!(csv, "run,{name},{cpu},{steps},{sps}");
+        csv.row([
+            "run",
+            name,
+            cpu.to_string().as_str(),
+            steps.as_str(),
+            sps.as_str(),
+        ])?;
     }
     #[cfg(feature = "rerun")]
     recording_levels(size, &base, md, &mut csv)?;
-    write_file(&out.join("bench/effects.csv"), &csv)?;
+    write_file(&out.join("bench/effects.csv"), csv)?;
     Ok(())
 }
 
 #[cfg(feature = "rerun")]
-fn recording_levels(size: &Size, base: &Scene, md: &mut String, csv: &mut String) -> Result<()> {
+fn recording_levels(size: &Size, base: &Scene, md: &mut String, csv: &mut Csv) -> Result<()> {
     use crate::record::{Level, Recorder};
     let _ = writeln!(
         md,
@@ -919,16 +976,22 @@ fn recording_levels(size: &Size, base: &Scene, md: &mut String, csv: &mut String
             "| {level:?} | {h:.3} | {r:.3} | {:.2} | {wratio:.2} | {mb:.2} |",
             r / h
         );
-        let _ = writeln!(csv, "recording,{level:?},{r},,");
+        csv.row([
+            "recording".to_string(),
+            format!("{level:?}"),
+            r.to_string(),
+            String::new(),
+            String::new(),
+        ])?;
     }
     Ok(())
 }
 
-fn write_file(path: &Path, text: &str) -> Result<()> {
+fn write_file(path: &Path, csv: Csv) -> Result<()> {
     if let Some(dir) = path.parent() {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     }
-    crate::output::Sink::create(path)?.commit(text.as_bytes())
+    crate::output::Sink::create(path)?.commit(&csv.into_bytes()?)
 }
 
 /// Runs the suite and writes `out/bench.md`, `out/bench/*.csv` and

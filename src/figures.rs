@@ -88,15 +88,15 @@ pub fn groups(path: &Path) -> Result<Vec<Group>> {
             other.line
         );
     }
-    // The same run twice (a file concatenated with itself) counts once.
-    let mut seen = std::collections::HashSet::new();
+    // The same run twice (a file concatenated with itself) counts once;
+    // runs are taken in key order (sums over seeds in a fixed order,
+    // whatever the order of the file).
+    let mut by_key: BTreeMap<&str, &Value> = BTreeMap::new();
+    for r in &found.runs {
+        by_key.entry(r.key.as_str()).or_insert(&r.value);
+    }
     let mut by: BTreeMap<(String, i64), Vec<&Value>> = BTreeMap::new();
-    for v in found
-        .runs
-        .iter()
-        .filter(|r| seen.insert(r.key.as_str()))
-        .map(|r| &r.value)
-    {
+    for &v in by_key.values() {
         let m = v["method"].as_str().unwrap_or("?").to_string();
         let t = v["theta_c_deg"]
             .as_f64()
@@ -262,21 +262,17 @@ fn chart(
 }
 
 /// The seven mean P_q of a group as CSV fields.
-fn pq_fields(g: &Group) -> String {
-    (0..7)
-        .map(|q| g.p_q[q].mean.to_string())
-        .collect::<Vec<_>>()
-        .join(",")
+fn pq_fields(g: &Group) -> impl Iterator<Item = String> + '_ {
+    (0..7).map(|q| g.p_q[q].mean.to_string())
 }
 
-fn csv(path: &Path, header: &str, rows: &[String]) -> Result<()> {
-    let mut s = String::from(header);
-    s.push('\n');
+/// Writes a CSV file through the CSV writer (quoting where needed).
+fn csv(path: &Path, header: &[&str], rows: &[Vec<String>]) -> Result<()> {
+    let mut t = crate::output::Csv::new(header)?;
     for r in rows {
-        s += r;
-        s.push('\n');
+        t.row(r)?;
     }
-    crate::output::Sink::create(path)?.commit(s.as_bytes())
+    crate::output::Sink::create(path)?.commit(&t.into_bytes()?)
 }
 
 /// The polar diagram of p(θ) (Fig. 9): the folded histogram drawn on the
@@ -423,21 +419,24 @@ pub fn write_all(results: &Path, out: &Path) -> Result<Vec<String>> {
         let mut rows = Vec::new();
         for (s, pts) in &series {
             for (x, y) in pts {
-                rows.push(format!(
-                    "{},{x},{},{},{}",
+                rows.push(vec![
                     s.to_lowercase(),
-                    y.mean,
-                    y.sem,
-                    y.n
-                ));
+                    x.to_string(),
+                    y.mean.to_string(),
+                    y.sem.to_string(),
+                    y.n.to_string(),
+                ]);
             }
         }
         csv(
             &out.join(format!("{name}.csv")),
-            &format!(
-                "method,{},mean,sem,runs",
-                xl.split(' ').next().unwrap_or("x")
-            ),
+            &[
+                "method",
+                xl.split(' ').next().unwrap_or("x"),
+                "mean",
+                "sem",
+                "runs",
+            ],
             &rows,
         )?;
         written.push(format!("{name}.png"));
@@ -535,13 +534,18 @@ pub fn write_all(results: &Path, out: &Path) -> Result<Vec<String>> {
             &pq,
             &vlines,
         )?;
-        let rows: Vec<String> = pooled
+        let rows: Vec<Vec<String>> = pooled
             .iter()
-            .map(|g| format!("{},{},{}", g.method, g.rho.mean, pq_fields(g)))
+            .map(|g| {
+                [g.method.clone(), g.rho.mean.to_string()]
+                    .into_iter()
+                    .chain(pq_fields(g))
+                    .collect()
+            })
             .collect();
         csv(
             &out.join("fig14_pq_rho.csv"),
-            "method,rho,p0,p1,p2,p3,p4,p5,p6",
+            &["method", "rho", "p0", "p1", "p2", "p3", "p4", "p5", "p6"],
             &rows,
         )?;
         written.push("fig14_pq_rho.png".into());
@@ -586,13 +590,24 @@ pub fn write_all(results: &Path, out: &Path) -> Result<Vec<String>> {
             &series,
             &[],
         )?;
-        let rows: Vec<String> = picks
+        let rows: Vec<Vec<String>> = picks
             .iter()
-            .map(|(_, g)| format!("{},{},{},{}", g.method, g.theta_c, g.rho.mean, pq_fields(g)))
+            .map(|(_, g)| {
+                [
+                    g.method.clone(),
+                    g.theta_c.to_string(),
+                    g.rho.mean.to_string(),
+                ]
+                .into_iter()
+                .chain(pq_fields(g))
+                .collect()
+            })
             .collect();
         csv(
             &out.join(format!("{name}.csv")),
-            "method,theta_c,rho,p0,p1,p2,p3,p4,p5,p6",
+            &[
+                "method", "theta_c", "rho", "p0", "p1", "p2", "p3", "p4", "p5", "p6",
+            ],
             &rows,
         )?;
         written.push(format!("{name}.png"));
@@ -613,16 +628,16 @@ pub fn write_all(results: &Path, out: &Path) -> Result<Vec<String>> {
         let mut rows = Vec::new();
         for (m, h) in &polar_series {
             for (i, p) in h.iter().enumerate() {
-                rows.push(format!(
-                    "{},{},{p}",
+                rows.push(vec![
                     m.to_lowercase(),
-                    -85.0 + 5.0 * i as f64
-                ));
+                    (-85.0 + 5.0 * i as f64).to_string(),
+                    p.to_string(),
+                ]);
             }
         }
         csv(
             &out.join("fig09_p_theta_polar.csv"),
-            "method,theta_deg,p_per_rad",
+            &["method", "theta_deg", "p_per_rad"],
             &rows,
         )?;
         written.push("fig09_p_theta_polar.png".into());

@@ -67,3 +67,36 @@ impl Sink {
         }
     }
 }
+
+/// A CSV table built in memory through a real CSV writer: a field holding a
+/// comma, a quote or a newline is quoted, and every row must have the
+/// header's number of fields (an error otherwise).
+pub struct Csv {
+    w: csv::Writer<Vec<u8>>,
+}
+
+impl Csv {
+    pub fn new(header: &[&str]) -> Result<Csv> {
+        let mut w = csv::Writer::from_writer(Vec::new());
+        w.write_record(header)?;
+        Ok(Csv { w })
+    }
+
+    /// Appends one row.
+    pub fn row<I, T>(&mut self, fields: I) -> Result<()>
+    where
+        I: IntoIterator<Item = T>,
+        T: std::fmt::Display,
+    {
+        let fields: Vec<String> = fields.into_iter().map(|f| f.to_string()).collect();
+        self.w
+            .write_record(&fields)
+            .context("a CSV row with the wrong number of fields")
+    }
+
+    pub fn into_bytes(self) -> Result<Vec<u8>> {
+        self.w
+            .into_inner()
+            .map_err(|e| anyhow::anyhow!("writing CSV: {}", e.error()))
+    }
+}
