@@ -357,11 +357,33 @@ pub fn log_curves(groups: &[Group], rec: &rerun::RecordingStream) -> Result<()> 
 }
 
 /// Writes every figure and its CSV into `out`; returns the files written.
-pub fn write_all(results: &Path, out: &Path) -> Result<Vec<String>> {
+/// All or nothing: the files are made in a temporary directory beside
+/// `out` and moved into `out` only once every one of them is written, so a
+/// failure leaves `out` as it was (not even created).
+pub fn write_all(results: &Path, final_out: &Path) -> Result<Vec<String>> {
     register_font();
     // Read and check the results before creating anything.
     let gs = groups(results)?;
-    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    let parent = match final_out.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => std::path::PathBuf::from("."),
+    };
+    let stage = tempfile::Builder::new()
+        .prefix(".granrec-figures-")
+        .tempdir_in(&parent)
+        .with_context(|| format!("cannot write into {}", parent.display()))?;
+    let written = write_into(&gs, stage.path())?;
+    std::fs::create_dir_all(final_out)
+        .with_context(|| format!("cannot create {}", final_out.display()))?;
+    for name in &written {
+        std::fs::rename(stage.path().join(name), final_out.join(name))
+            .with_context(|| format!("cannot write {}", final_out.join(name).display()))?;
+    }
+    Ok(written)
+}
+
+fn write_into(gs: &[Group], out: &Path) -> Result<Vec<String>> {
+    let gs = gs.to_vec();
     let methods: Vec<String> = {
         let mut m: Vec<String> = gs.iter().map(|g| g.method.clone()).collect();
         m.dedup();
