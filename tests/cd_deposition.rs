@@ -42,8 +42,38 @@ fn cd_runs_end_static_balanced_and_without_overlap() {
     let s = small(Method::CaRelax, 40.0, 80, 3);
     let out = run(&s, &mut ()).unwrap();
     assert_final_state("ca-relax θc=40", &out, &s);
+    // The reported displacements against ones measured here, disk by disk,
+    // from the CA packing of the same scene (x periodic): a displacement
+    // taken from the wrong bed, the wrong disks or after a copy of the
+    // relaxed bed would differ.
     let r = out.relax.as_ref().unwrap();
-    assert!(r.max_displacement_d >= r.mean_displacement_d && r.mean_displacement_d >= 0.0);
+    let mut ca = s.clone();
+    ca.method = Method::Ca;
+    let before = run(&ca, &mut ()).unwrap().bed;
+    let (w, d) = (s.width(), s.diameter());
+    let disp: Vec<f64> = (before.n_fixed..before.len())
+        .map(|i| {
+            let (a, b) = (before.pos[i], out.bed.pos[i]);
+            let dx = (b.x - a.x) - w * ((b.x - a.x) / w).round();
+            dx.hypot(b.y - a.y) / d
+        })
+        .collect();
+    let n = disp.len() as f64;
+    let mean = disp.iter().sum::<f64>() / n;
+    let max = disp.iter().cloned().fold(0.0, f64::max);
+    let moved = disp.iter().filter(|&&x| x > 0.01).count() as f64 / n;
+    eprintln!("ca-relax θc=40: mean {mean:.4} d, max {max:.4} d, moved {moved:.3}");
+    assert!(
+        (r.mean_displacement_d - mean).abs() < 1e-12,
+        "{r:?}, mean {mean}"
+    );
+    assert!(
+        (r.max_displacement_d - max).abs() < 1e-12,
+        "{r:?}, max {max}"
+    );
+    assert_eq!(r.moved_fraction, moved, "{r:?}");
+    // CD relaxes a CA packing at 40° (paper, Fig. 5b): some disks move.
+    assert!(moved > 0.0 && max > 0.01, "nothing moved: {r:?}");
 }
 
 /// Records the height and vertical velocity of one disk, the total energy,

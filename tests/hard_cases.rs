@@ -55,12 +55,15 @@ impl Guard {
     /// step's contact takes it back): per step the energy may rise by at most
     /// `movers` such lifts at the velocity barrier, `movers·(vmax dt)²/2d²`
     /// m g d, and by nothing more.
-    /// Pushing out an overlap δ lifts a disk by at most δ: that is allowed
-    /// too, `movers · δmax/d`.
+    /// The bound is fixed before the run: it does not grow with the overlap
+    /// the run reaches (asserted below `overlap_d` separately). Pushing out
+    /// an overlap (the predictive Signorini target closes it within a step)
+    /// gets no allowance of its own: in every case the measured rise stays
+    /// under the rolling lift alone (largest: 1.3e-2 against 0.125 m g d at
+    /// dt = 0.00707 s, with overlaps up to 1.6e-2 d), so energy from
+    /// push-out beyond that is a failure, not a looser bound.
     fn check(&self, what: &str, overlap_d: f64, s: &Scene, movers: usize) {
-        let rise_mgd = movers as f64
-            * ((s.cd.vmax * s.cd.dt).powi(2) / (2.0 * self.d * self.d)
-                + self.worst_overlap / self.d);
+        let rise_mgd = movers as f64 * (s.cd.vmax * s.cd.dt).powi(2) / (2.0 * self.d * self.d);
         eprintln!(
             "{what}: steps {}, max sweeps {}, unconverged {}, overlap {:.2e} d, energy rise {:.2e} m g d (bound {:.2e})",
             self.steps,
@@ -379,7 +382,15 @@ fn a_rigid_leaning_chain_stays_numerically_stable_and_reports_its_law_residual()
         "law residual {} would mean Gauss–Seidel alone solves the chain",
         stats.max_law_residual
     );
-    eprintln!("rigid leaning chain: moved {moved:.2} d in 0.3 s (it must not)");
+    // It must stand, and with Gauss–Seidel alone it does not: pinned, so
+    // that a solver change that holds it is seen (measured: 9.26 d in
+    // 0.3 s). The CG steps hold it (next test).
+    eprintln!("rigid leaning chain: moved {moved:.2} d in 0.3 s");
+    assert!(
+        moved > 1.0,
+        "the chain moved only {moved} d: Gauss–Seidel alone now holds it; \
+         update this test and docs/physics.md"
+    );
 }
 
 #[test]
