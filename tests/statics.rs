@@ -167,10 +167,10 @@ fn cd_deposition_at_ninety_degrees_reproduces_ca() {
     // the landing dynamics: the paper's "negligible gap above 80°" in the
     // limit. Gauss–Seidel alone left CD 0.063 denser (seeds 0–2); with the
     // conjugate-gradient steps (on by default at this θc) the paired gap is
-    // 0.000 (measured seeds 0–3: +0.008, −0.006, −0.001, −0.001). The
-    // per-seed bound is 0.02, for the seeds run here: 2.5× the largest of
-    // them. (It had been loosened to 0.03 for seed 4 of `granrec bench`,
-    // +0.022, a seed this test does not run.)
+    // −0.002 (measured seeds 0–3: −0.0008, −0.0059, −0.0012, −0.0014; the
+    // test prints them). The per-seed bound is 0.02, over 3× the largest of
+    // the seeds run here. (It had been loosened to 0.03 for seed 4 of
+    // `granrec bench`, +0.022, a seed this test does not run.)
     let mut gap = 0.0;
     for seed in 0..4 {
         let mut s = Scene::default();
