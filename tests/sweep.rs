@@ -122,6 +122,8 @@ fn a_sweep_killed_midway_and_resumed_equals_an_uninterrupted_one() {
     child.kill().unwrap();
     child.wait().unwrap();
     let before = std::fs::read_to_string(&part).unwrap();
+    // (Should the kill have torn a line itself, replace that tear by ours.)
+    let before = &before[..before.rfind('\n').map_or(0, |i| i + 1)];
     let n_before = before.lines().count();
     assert!(
         n_before >= 10 && n_before < want.len(),
