@@ -59,12 +59,44 @@ pub struct Group {
 
 /// Groups the records of a results file by (method, θc).
 pub fn groups(path: &Path) -> Result<Vec<Group>> {
-    let (records, _) = crate::sweep::read_results(path)?;
-    if records.is_empty() {
+    let found = crate::sweep::read_results(path)?;
+    if found.runs.is_empty() {
         bail!("no complete run in {}", path.display());
     }
+    // Figures average over seeds: every run must be of one configuration.
+    let config = |v: &Value| {
+        format!(
+            "{} disks, {} d wide, {} substrate",
+            v["particles"],
+            v["width_d"],
+            v["substrate"].as_str().unwrap_or("unknown")
+        )
+    };
+    let first = &found.runs[0];
+    if let Some(other) = found
+        .runs
+        .iter()
+        .find(|r| config(&r.value) != config(&first.value))
+    {
+        bail!(
+            "{} mixes runs of different configurations, which figures would average together: \
+             {} (line {}) and {} (line {}); give each configuration its own results file",
+            path.display(),
+            config(&first.value),
+            first.line,
+            config(&other.value),
+            other.line
+        );
+    }
+    // The same run twice (a file concatenated with itself) counts once;
+    // runs are taken in key order (sums over seeds in a fixed order,
+    // whatever the order of the file).
+    let mut by_key: BTreeMap<&str, &Value> = BTreeMap::new();
+    for r in &found.runs {
+        by_key.entry(r.key.as_str()).or_insert(&r.value);
+    }
     let mut by: BTreeMap<(String, i64), Vec<&Value>> = BTreeMap::new();
-    for v in records.values() {
+    for &v in by_key.values() {
         let m = v["method"].as_str().unwrap_or("?").to_string();
         let t = v["theta_c_deg"]
             .as_f64()
@@ -230,21 +262,17 @@ fn chart(
 }
 
 /// The seven mean P_q of a group as CSV fields.
-fn pq_fields(g: &Group) -> String {
-    (0..7)
-        .map(|q| g.p_q[q].mean.to_string())
-        .collect::<Vec<_>>()
-        .join(",")
+fn pq_fields(g: &Group) -> impl Iterator<Item = String> + '_ {
+    (0..7).map(|q| g.p_q[q].mean.to_string())
 }
 
-fn csv(path: &Path, header: &str, rows: &[String]) -> Result<()> {
-    let mut s = String::from(header);
-    s.push('\n');
+/// Writes a CSV file through the CSV writer (quoting where needed).
+fn csv(path: &Path, header: &[&str], rows: &[Vec<String>]) -> Result<()> {
+    let mut t = crate::output::Csv::new(header)?;
     for r in rows {
-        s += r;
-        s.push('\n');
+        t.row(r)?;
     }
-    crate::output::Sink::create(path)?.commit(s.as_bytes())
+    crate::output::Sink::create(path)?.commit(&t.into_bytes()?)
 }
 
 /// The polar diagram of p(θ) (Fig. 9): the folded histogram drawn on the
@@ -329,10 +357,33 @@ pub fn log_curves(groups: &[Group], rec: &rerun::RecordingStream) -> Result<()> 
 }
 
 /// Writes every figure and its CSV into `out`; returns the files written.
-pub fn write_all(results: &Path, out: &Path) -> Result<Vec<String>> {
+/// All or nothing: the files are made in a temporary directory beside
+/// `out` and moved into `out` only once every one of them is written, so a
+/// failure leaves `out` as it was (not even created).
+pub fn write_all(results: &Path, final_out: &Path) -> Result<Vec<String>> {
     register_font();
-    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    // Read and check the results before creating anything.
     let gs = groups(results)?;
+    let parent = match final_out.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => std::path::PathBuf::from("."),
+    };
+    let stage = tempfile::Builder::new()
+        .prefix(".granrec-figures-")
+        .tempdir_in(&parent)
+        .with_context(|| format!("cannot write into {}", parent.display()))?;
+    let written = write_into(&gs, stage.path())?;
+    std::fs::create_dir_all(final_out)
+        .with_context(|| format!("cannot create {}", final_out.display()))?;
+    for name in &written {
+        std::fs::rename(stage.path().join(name), final_out.join(name))
+            .with_context(|| format!("cannot write {}", final_out.join(name).display()))?;
+    }
+    Ok(written)
+}
+
+fn write_into(gs: &[Group], out: &Path) -> Result<Vec<String>> {
+    let gs = gs.to_vec();
     let methods: Vec<String> = {
         let mut m: Vec<String> = gs.iter().map(|g| g.method.clone()).collect();
         m.dedup();
@@ -390,21 +441,24 @@ pub fn write_all(results: &Path, out: &Path) -> Result<Vec<String>> {
         let mut rows = Vec::new();
         for (s, pts) in &series {
             for (x, y) in pts {
-                rows.push(format!(
-                    "{},{x},{},{},{}",
+                rows.push(vec![
                     s.to_lowercase(),
-                    y.mean,
-                    y.sem,
-                    y.n
-                ));
+                    x.to_string(),
+                    y.mean.to_string(),
+                    y.sem.to_string(),
+                    y.n.to_string(),
+                ]);
             }
         }
         csv(
             &out.join(format!("{name}.csv")),
-            &format!(
-                "method,{},mean,sem,runs",
-                xl.split(' ').next().unwrap_or("x")
-            ),
+            &[
+                "method",
+                xl.split(' ').next().unwrap_or("x"),
+                "mean",
+                "sem",
+                "runs",
+            ],
             &rows,
         )?;
         written.push(format!("{name}.png"));
@@ -502,13 +556,18 @@ pub fn write_all(results: &Path, out: &Path) -> Result<Vec<String>> {
             &pq,
             &vlines,
         )?;
-        let rows: Vec<String> = pooled
+        let rows: Vec<Vec<String>> = pooled
             .iter()
-            .map(|g| format!("{},{},{}", g.method, g.rho.mean, pq_fields(g)))
+            .map(|g| {
+                [g.method.clone(), g.rho.mean.to_string()]
+                    .into_iter()
+                    .chain(pq_fields(g))
+                    .collect()
+            })
             .collect();
         csv(
             &out.join("fig14_pq_rho.csv"),
-            "method,rho,p0,p1,p2,p3,p4,p5,p6",
+            &["method", "rho", "p0", "p1", "p2", "p3", "p4", "p5", "p6"],
             &rows,
         )?;
         written.push("fig14_pq_rho.png".into());
@@ -553,13 +612,24 @@ pub fn write_all(results: &Path, out: &Path) -> Result<Vec<String>> {
             &series,
             &[],
         )?;
-        let rows: Vec<String> = picks
+        let rows: Vec<Vec<String>> = picks
             .iter()
-            .map(|(_, g)| format!("{},{},{},{}", g.method, g.theta_c, g.rho.mean, pq_fields(g)))
+            .map(|(_, g)| {
+                [
+                    g.method.clone(),
+                    g.theta_c.to_string(),
+                    g.rho.mean.to_string(),
+                ]
+                .into_iter()
+                .chain(pq_fields(g))
+                .collect()
+            })
             .collect();
         csv(
             &out.join(format!("{name}.csv")),
-            "method,theta_c,rho,p0,p1,p2,p3,p4,p5,p6",
+            &[
+                "method", "theta_c", "rho", "p0", "p1", "p2", "p3", "p4", "p5", "p6",
+            ],
             &rows,
         )?;
         written.push(format!("{name}.png"));
@@ -580,16 +650,16 @@ pub fn write_all(results: &Path, out: &Path) -> Result<Vec<String>> {
         let mut rows = Vec::new();
         for (m, h) in &polar_series {
             for (i, p) in h.iter().enumerate() {
-                rows.push(format!(
-                    "{},{},{p}",
+                rows.push(vec![
                     m.to_lowercase(),
-                    -85.0 + 5.0 * i as f64
-                ));
+                    (-85.0 + 5.0 * i as f64).to_string(),
+                    p.to_string(),
+                ]);
             }
         }
         csv(
             &out.join("fig09_p_theta_polar.csv"),
-            "method,theta_deg,p_per_rad",
+            &["method", "theta_deg", "p_per_rad"],
             &rows,
         )?;
         written.push("fig09_p_theta_polar.png".into());
