@@ -46,6 +46,11 @@ def main() -> int:
         expect("steps reported by the run", rec["steps"], info["cd"]["steps"])
         if rec["level"] == "iterations":
             expect("solver/gs_residual rows (sweeps)", rows["solver/gs_residual"], info["cd"]["sweeps"])
+            newton = info["cd"].get("newton_iterations", 0)
+            expect("solver/newton/residual rows (Newton iterations)", rows["solver/newton/residual"], newton)
+            expect("Newton iterations reported by the run", rec.get("newton_iterations", 0), newton)
+            if newton:
+                expect("timeline newton_iteration present", "newton_iteration" in timelines, True)
     for t in ["particle"] + (["step"] if rec["level"] != "particles" else []):
         expect(f"timeline {t} present", t in timelines, True)
     expect("log_time absent", "log_time" in timelines, False)

@@ -97,7 +97,7 @@ fn thread_seconds() -> f64 {
 }
 
 /// Runs `f` and returns its result with the thread CPU time it took.
-fn timed<T>(f: impl FnOnce() -> T) -> (T, f64) {
+pub fn timed<T>(f: impl FnOnce() -> T) -> (T, f64) {
     let t0 = thread_seconds();
     let out = f();
     (out, thread_seconds() - t0)

@@ -333,6 +333,7 @@ fn run_recorded(args: &RunArgs, scene: &Scene) -> Result<deposition::RunOutput> 
             particles: logged.particles,
             steps: logged.steps,
             sweeps: logged.sweeps,
+            newton_iterations: logged.newton_iterations,
             bed_frames: logged.bed_frames,
         });
     }

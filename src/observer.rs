@@ -128,6 +128,8 @@ pub trait Observer {
     }
     /// CD: one Gauss–Seidel sweep.
     fn cd_sweep(&mut self, view: &CdSweepView) {}
+    /// CD: one iteration of the Newton step solver in time step `step`.
+    fn cd_newton_iteration(&mut self, step: u64, it: &crate::cd::NewtonIteration) {}
     /// A free-form phase marker (e.g. "relaxation started").
     fn phase(&mut self, name: &str, bed: &Bed) {}
     /// The run is over; `bed` is final.
@@ -181,6 +183,9 @@ impl<O: Observer + ?Sized> Observer for &mut O {
     }
     fn cd_sweep(&mut self, view: &CdSweepView) {
         (**self).cd_sweep(view)
+    }
+    fn cd_newton_iteration(&mut self, step: u64, it: &crate::cd::NewtonIteration) {
+        (**self).cd_newton_iteration(step, it)
     }
     fn phase(&mut self, name: &str, bed: &Bed) {
         (**self).phase(name, bed)

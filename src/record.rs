@@ -166,6 +166,8 @@ pub struct Logged {
     pub particles: u64,
     pub steps: u64,
     pub sweeps: u64,
+    /// Newton iterations (`cd.solver = "newton"`, `iterations` level).
+    pub newton_iterations: u64,
     pub bed_frames: u64,
     pub contact_frames: u64,
 }
@@ -556,6 +558,30 @@ impl Observer for Recorder {
         let r = self
             .rec
             .log("solver/gs_residual", &rerun::Scalars::new([v.residual]));
+        self.check(r);
+    }
+
+    fn cd_newton_iteration(&mut self, _step: u64, it: &crate::cd::NewtonIteration) {
+        if self.level < Level::Iterations {
+            return;
+        }
+        self.logged.newton_iterations += 1;
+        self.rec
+            .set_time_sequence("newton_iteration", self.logged.newton_iterations as i64);
+        let r = self.rec.log(
+            "solver/newton/residual",
+            &rerun::Scalars::new([it.residual]),
+        );
+        self.check(r);
+        let r = self.rec.log(
+            "solver/newton/status_changes",
+            &rerun::Scalars::new([it.status_changes as f64]),
+        );
+        self.check(r);
+        let r = self.rec.log(
+            "solver/newton/step_length",
+            &rerun::Scalars::new([it.step_length]),
+        );
         self.check(r);
     }
 

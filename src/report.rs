@@ -41,6 +41,8 @@ pub struct RecordingInfo {
     pub particles: u64,
     pub steps: u64,
     pub sweeps: u64,
+    /// Newton iterations logged (`cd.solver = "newton"`, `iterations` level).
+    pub newton_iterations: u64,
     pub bed_frames: u64,
 }
 

@@ -146,6 +146,41 @@ pub struct CdSpec {
     /// (docs/physics.md, "Conjugate-gradient steps").
     #[serde(skip_serializing_if = "Option::is_none")]
     pub krylov: Option<bool>,
+    /// The step solver: `nlgs` (the paper's nonlinear Gauss–Seidel with the
+    /// CG steps, the default) or `newton` (experimental: exact quiescence
+    /// check, then an active-set method with a sparse Cholesky
+    /// factorization; docs/physics.md, "The Newton step solver"). The
+    /// Newton keys are written out only when they differ from their
+    /// defaults, so results keys of earlier runs stay valid.
+    #[serde(skip_serializing_if = "is_nlgs")]
+    pub solver: crate::cd::SolverKind,
+    /// Newton: largest law residual of a solved step, in g·dt.
+    #[serde(skip_serializing_if = "is_default_law_tolerance")]
+    pub law_tolerance: f64,
+    /// Newton: proximal regularisation ε of the factorized Delassus matrix
+    /// (in units of a disk's `1/m`).
+    #[serde(skip_serializing_if = "is_default_regularization")]
+    pub regularization: f64,
+    /// Newton: linear solves per round before Gauss–Seidel corrects the
+    /// statuses (three rounds, then the fallback).
+    #[serde(skip_serializing_if = "is_default_newton_max_iterations")]
+    pub newton_max_iterations: i64,
+}
+
+const DEFAULT_LAW_TOLERANCE: f64 = 1e-7;
+const DEFAULT_REGULARIZATION: f64 = 1e-8;
+const DEFAULT_NEWTON_MAX_ITERATIONS: i64 = 15;
+fn is_nlgs(s: &crate::cd::SolverKind) -> bool {
+    *s == crate::cd::SolverKind::Nlgs
+}
+fn is_default_law_tolerance(x: &f64) -> bool {
+    *x == DEFAULT_LAW_TOLERANCE
+}
+fn is_default_regularization(x: &f64) -> bool {
+    *x == DEFAULT_REGULARIZATION
+}
+fn is_default_newton_max_iterations(x: &i64) -> bool {
+    *x == DEFAULT_NEWTON_MAX_ITERATIONS
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -218,6 +253,10 @@ impl Default for CdSpec {
             shuffle: false,
             alert_d: 0.1,
             krylov: None,
+            solver: crate::cd::SolverKind::Nlgs,
+            law_tolerance: DEFAULT_LAW_TOLERANCE,
+            regularization: DEFAULT_REGULARIZATION,
+            newton_max_iterations: DEFAULT_NEWTON_MAX_ITERATIONS,
         }
     }
 }
@@ -416,6 +455,24 @@ impl Scene {
             "cd.alert_d",
             "in (0, 1] diameters",
             c.alert_d,
+        )?;
+        check(
+            c.law_tolerance.is_finite() && c.law_tolerance >= 1e-13 && c.law_tolerance < 1.0,
+            "cd.law_tolerance",
+            "in [1e-13, 1) g·dt",
+            c.law_tolerance,
+        )?;
+        check(
+            c.regularization.is_finite() && c.regularization >= 1e-14 && c.regularization <= 1e-3,
+            "cd.regularization",
+            "in [1e-14, 1e-3]",
+            c.regularization,
+        )?;
+        check(
+            (1..=10_000).contains(&c.newton_max_iterations),
+            "cd.newton_max_iterations",
+            "in [1, 1e4]",
+            c.newton_max_iterations,
         )?;
         Ok(())
     }

@@ -27,6 +27,9 @@
 
 mod krylov;
 pub mod law;
+mod newton;
+
+pub use newton::{NewtonIteration, NewtonReport};
 
 use crate::bed::{Bed, Other};
 use crate::observer::{
@@ -55,6 +58,25 @@ pub enum Norm {
     /// Quadratic mean of the changes over the bodies that have contacts.
     Quad,
 }
+
+/// Which algorithm solves the step problem (`cd.solver`). Both solve the same
+/// Moreau–Jean step: the same laws, time step, barrier and targets.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SolverKind {
+    /// Exact quiescence check, then the active-set Newton method on the
+    /// whole step (`newton.rs`), with Gauss–Seidel as its counted fallback.
+    Newton,
+    /// Nonlinear Gauss–Seidel with its conjugate-gradient steps: the
+    /// paper's method, kept to compare against.
+    Nlgs,
+}
+
+/// Newton: rounds of Gauss–Seidel sweeps that may correct the statuses of a
+/// step whose active set did not settle, and sweeps per round, before the
+/// fallback to a full Gauss–Seidel solve.
+pub const NEWTON_GS_ROUNDS: u32 = 3;
+pub const NEWTON_GS_SWEEPS: u32 = 20;
 
 /// Whether the conjugate-gradient steps are on when the scene does not say:
 /// from rolling friction `tan 70°` up. Measured (`granrec bench`, "CD
@@ -92,6 +114,16 @@ pub struct CdParams {
     /// nothing yet: disks placed in contact (a CA packing, a built column)
     /// have gaps of ±1e-17 m from rounding and must keep their friction.
     pub touching: f64,
+    /// The step solver.
+    pub solver: SolverKind,
+    /// Newton (and the quiescence check): a step is solved when its law
+    /// residual is at most this, in g·dt.
+    pub law_tolerance: f64,
+    /// Newton: regularisation ε of the factorized Delassus matrix, relative
+    /// to a disk's own `W_nn / 2`; refinement removes its bias.
+    pub regularization: f64,
+    /// Newton: status updates per step before the fallback to Gauss–Seidel.
+    pub newton_max_iterations: u32,
 }
 
 impl CdParams {
@@ -126,6 +158,10 @@ impl CdParams {
             impulse_scale: mass * c.gravity * c.dt,
             touching: 1e-6 * scene.diameter(),
             krylov: c.krylov.unwrap_or(krylov_by_default(mu_r)),
+            solver: c.solver,
+            law_tolerance: c.law_tolerance,
+            regularization: c.regularization,
+            newton_max_iterations: c.newton_max_iterations as u32,
         }
     }
 }
@@ -238,6 +274,16 @@ pub struct StepStats {
     pub contacts: usize,
     pub kinetic_energy: f64,
     pub max_speed: f64,
+    /// The warm start already satisfied every law: nothing was solved.
+    pub quiescent: bool,
+    /// Newton: iterations, numeric factorizations, whether the symbolic
+    /// analysis was redone, and whether the step fell back to Gauss–Seidel.
+    pub newton_iterations: u32,
+    pub factorizations: u32,
+    pub symbolic: bool,
+    pub fallback: bool,
+    /// Gauss–Seidel rounds that corrected Newton's statuses in the step.
+    pub gs_rounds: u32,
 }
 
 /// Run-level statistics of contact dynamics.
@@ -272,6 +318,22 @@ pub struct CdStats {
     pub final_force_imbalance: f64,
     pub final_torque_imbalance: f64,
     pub final_max_overlap_d: f64,
+    /// Steps accepted by the exact quiescence check (no solve).
+    #[serde(default)]
+    pub quiescent_steps: u64,
+    /// Newton iterations, numeric factorizations and symbolic analyses over
+    /// the run, and steps that fell back to Gauss–Seidel.
+    #[serde(default)]
+    pub newton_iterations: u64,
+    #[serde(default)]
+    pub factorizations: u64,
+    #[serde(default)]
+    pub symbolic_analyses: u64,
+    #[serde(default)]
+    pub fallbacks: u64,
+    /// Releases made because the bed was not at rest after `max_wait_s`.
+    #[serde(default)]
+    pub wait_cap_hits: u64,
 }
 
 impl CdStats {
@@ -291,6 +353,11 @@ impl CdStats {
         self.final_kinetic_energy = s.kinetic_energy;
         self.final_max_speed = s.max_speed;
         self.mean_contacts += s.contacts as f64;
+        self.quiescent_steps += s.quiescent as u64;
+        self.newton_iterations += s.newton_iterations as u64;
+        self.factorizations += s.factorizations as u64;
+        self.symbolic_analyses += s.symbolic as u64;
+        self.fallbacks += s.fallback as u64;
     }
 
     /// Records the end state of `bed` as left by `solver`.
@@ -323,7 +390,12 @@ pub struct Solver {
     inv_m: Vec<f64>,
     inv_i: Vec<f64>,
     contacts: Vec<Contact>,
-    warm: Vec<(u64, [f64; 3])>,
+    /// Last step's impulses and statuses by contact key (the warm start).
+    warm: Vec<(u64, [f64; 3], ContactStatus)>,
+    /// Free velocities of the current step (gravity and barrier applied).
+    vf: Vec<DVec2>,
+    wf: Vec<f64>,
+    newton: newton::Newton,
     order: Vec<u32>,
     /// Bodies changed in the last sweep (their contacts are visited) and in
     /// the current one.
@@ -358,6 +430,9 @@ impl Solver {
             inv_i: Vec::new(),
             contacts: Vec::new(),
             warm: Vec::new(),
+            vf: Vec::new(),
+            wf: Vec::new(),
+            newton: Default::default(),
             order: Vec::new(),
             hot: Vec::new(),
             hot_next: Vec::new(),
@@ -425,32 +500,87 @@ impl Solver {
         // and, with e > 0, jitters at e·g·dt for ever; granrec bench found it).
         self.prepare();
         self.free_velocities(bed);
+        self.vf.clone_from(&self.v);
+        self.wf.clone_from(&self.omega);
         self.warm_start();
         self.frictions();
-        let (sweeps, residual, converged) = self.solve(&bed.radius, obs);
+        let mut out = StepStats::default();
+        let (sweeps, residual, converged) = match self.params.solver {
+            SolverKind::Nlgs => self.solve(&bed.radius, obs),
+            SolverKind::Newton if self.quiescent() => {
+                out.quiescent = true;
+                (0, 0.0, true)
+            }
+            SolverKind::Newton => {
+                let step = self.step_index + 1;
+                let mut warm = Snapshot::default();
+                warm.take(0.0, &self.v, &self.omega, &self.contacts);
+                let mut converged = false;
+                for round in 0..=NEWTON_GS_ROUNDS {
+                    if round > 0 {
+                        // Globalisation: where the active set cycles (a
+                        // disk landing on one that rolls at its bound), a
+                        // few Gauss–Seidel sweeps, whose local solves are
+                        // exact per contact, correct the statuses; Newton
+                        // starts again from there.
+                        let (sw, _, _) = self.solve_capped(&bed.radius, NEWTON_GS_SWEEPS, obs);
+                        out.gs_rounds += 1;
+                        out.sweeps += sw;
+                        out.visits += self.visits;
+                        out.cg_solves += self.cg.0;
+                        out.cg_iterations += self.cg.1;
+                    }
+                    let rep = self.newton_solve(|it| obs.cd_newton_iteration(step, it));
+                    out.newton_iterations += rep.iterations;
+                    out.factorizations += rep.factorizations;
+                    out.symbolic |= rep.symbolic;
+                    if rep.converged {
+                        converged = true;
+                        break;
+                    }
+                    if rep.factorizations == 0 {
+                        break;
+                    }
+                }
+                if converged {
+                    self.visits = 0;
+                    self.cg = (0, 0);
+                    (0, 0.0, true)
+                } else {
+                    // Counted fallback: Gauss–Seidel with its CG steps from
+                    // the warm start.
+                    out.fallback = true;
+                    warm.restore(&mut self.v, &mut self.omega, &mut self.contacts);
+                    self.solve(&bed.radius, obs)
+                }
+            }
+        };
         let law_residual = self.law_residual() / (self.params.gravity * self.params.dt);
         self.integrate(bed);
         self.store_impulses();
         self.step_index += 1;
         self.time += self.params.dt;
         let (ke, vmax) = self.kinetic(bed);
+        // Gauss–Seidel work of the step: the solve's, plus Newton's rounds.
+        let gs = sweeps > 0;
         let stats = StepStats {
-            sweeps,
-            visits: self.visits,
-            cg_solves: self.cg.0,
-            cg_iterations: self.cg.1,
+            sweeps: sweeps + out.sweeps,
+            visits: out.visits + if gs { self.visits } else { 0 },
+            cg_solves: out.cg_solves + if gs { self.cg.0 } else { 0 },
+            cg_iterations: out.cg_iterations + if gs { self.cg.1 } else { 0 },
             residual,
             law_residual,
             converged,
             contacts: self.contacts.len(),
             kinetic_energy: ke,
             max_speed: vmax,
+            ..out
         };
         self.build_views(bed, obs.wants_cd_contacts());
         obs.cd_step(&CdStepView {
             step: self.step_index,
             sim_time: self.time,
-            sweeps,
+            sweeps: stats.sweeps,
             residual,
             law_residual,
             converged,
@@ -610,8 +740,9 @@ impl Solver {
                 j += 1;
             }
             if j < self.warm.len() && self.warm[j].0 == key {
-                let r = self.warm[j].1;
+                let (_, r, status) = self.warm[j];
                 self.contacts[k].r = r;
+                self.contacts[k].status = status;
                 self.contacts[k].closed = true;
                 let c = self.contacts[k];
                 self.apply(&c, r);
@@ -620,6 +751,16 @@ impl Solver {
     }
 
     fn solve<O: Observer>(&mut self, bed_radius: &[f64], obs: &mut O) -> (u32, f64, bool) {
+        self.solve_capped(bed_radius, self.params.max_sweeps, obs)
+    }
+
+    /// Gauss–Seidel from the current impulses, at most `cap` sweeps.
+    fn solve_capped<O: Observer>(
+        &mut self,
+        bed_radius: &[f64],
+        cap: u32,
+        obs: &mut O,
+    ) -> (u32, f64, bool) {
         let nc = self.contacts.len();
         if nc == 0 {
             return (0, 0.0, true);
@@ -651,7 +792,7 @@ impl Solver {
         self.hot_next.clear();
         self.hot_next.resize(nb, false);
         let mut krylov_on = self.params.krylov;
-        while sweeps < self.params.max_sweeps {
+        while sweeps < cap {
             sweeps += 1;
             if krylov_on && sweeps % 50 == 1 && sweeps > 1 {
                 // Gauss–Seidel is slow here: solve the equality rows of its
@@ -881,7 +1022,7 @@ impl Solver {
             self.contacts
                 .iter()
                 .filter(|c| c.r[0] > 0.0)
-                .map(|c| (c.key, c.r)),
+                .map(|c| (c.key, c.r, c.status)),
         );
     }
 
@@ -1015,7 +1156,7 @@ pub fn deposit<O: Observer>(scene: &Scene, obs: &mut O) -> anyhow::Result<(Bed, 
             NextRelease::BedAtRest => None,
             NextRelease::DiskAtRest => Some(bed.len() - 1),
         };
-        settle_until(
+        let rested = settle_until(
             &mut solver,
             &mut bed,
             &mut stats,
@@ -1024,6 +1165,7 @@ pub fn deposit<O: Observer>(scene: &Scene, obs: &mut O) -> anyhow::Result<(Bed, 
             scene.release.max_wait_s,
             obs,
         )?;
+        stats.wait_cap_hits += u64::from(!rested);
         obs.disk_deposited(k, &bed);
     }
     stats.settled = settle(

@@ -1,0 +1,60 @@
+//! Diagnostics: the Newton iterations of a CD deposition with
+//! `cd.solver = "newton"` (16 d wide), step by step, for the steps that
+//! needed a solve; then the run's statistics.
+//!
+//! `cargo run --release --example newton_trace -- [particles] [theta_c] [steps printed]`
+use granrec::cd::{NewtonIteration, SolverKind};
+use granrec::observer::{CdStepView, Observer};
+use granrec::scene::{Method, Scene};
+
+struct Trace {
+    lines: Vec<String>,
+    max_steps: u64,
+    printed: u64,
+}
+
+impl Observer for Trace {
+    fn cd_newton_iteration(&mut self, step: u64, it: &NewtonIteration) {
+        self.lines.push(format!(
+            "  step {step} iteration {}: {} status changes, residual {:.3e} g·dt, step {:.3e}, {} rows at a bound{}",
+            it.iteration,
+            it.status_changes,
+            it.residual,
+            it.step_length,
+            it.bound_rows,
+            if it.outer { ", proximal centre moved" } else { "" }
+        ));
+    }
+    fn cd_step(&mut self, v: &CdStepView) {
+        if !self.lines.is_empty() && self.printed < self.max_steps {
+            self.printed += 1;
+            println!(
+                "step {}: law residual {:.3e} g·dt, {} Gauss–Seidel sweeps",
+                v.step, v.law_residual, v.sweeps
+            );
+            for l in &self.lines {
+                println!("{l}");
+            }
+        }
+        self.lines.clear();
+    }
+}
+
+fn main() -> anyhow::Result<()> {
+    let a: Vec<String> = std::env::args().collect();
+    let mut s = Scene::default();
+    s.method = Method::Cd;
+    s.cd.solver = SolverKind::Newton;
+    s.disks.count = a.get(1).map_or(Ok(20), |x| x.parse())?;
+    s.theta_c_deg = a.get(2).map_or(Ok(40.0), |x| x.parse())?;
+    s.box_.width_d = 16.0;
+    s.validate()?;
+    let mut t = Trace {
+        lines: vec![],
+        max_steps: a.get(3).map_or(Ok(5), |x| x.parse())?,
+        printed: 0,
+    };
+    let out = granrec::deposition::run(&s, &mut t)?;
+    println!("{:#?}", out.cd);
+    Ok(())
+}

@@ -1,0 +1,863 @@
+//! The exact step solver: an active-set method on the whole Moreau–Jean step
+//! problem, with a sparse Cholesky factorization of the regularised Delassus
+//! matrix (faer).
+//!
+//! **The problem** is the one Gauss–Seidel solves (`docs/physics.md`): body
+//! velocities `q = qf + M⁻¹ Hᵀ R` and, per contact, the laws between its
+//! local velocity `U = H q` and impulse `R = (Rn, Rt, M)`: Signorini on the
+//! normal row with target `un*`, no slip (or Coulomb `|Rt| ≤ μs Rn`) and the
+//! rolling cone `|M| ≤ μr r Rn`. In 2D every law is polyhedral, so for a
+//! *status* of every row the laws are linear: `Off` (no impulse: an open
+//! contact, or a friction row a contact does not have in this step), `Eq`
+//! (the row's velocity meets its target: `un = un*`, `ut = 0`, `ωr = 0`) or
+//! `Bound(s)` (the impulse sits at `s` times its bound: rolling or sliding).
+//!
+//! **Three nested fixed points, each exact at its limit:**
+//! 1. *Bounds.* The rolling and sliding bounds `μ Rn` make the law
+//!    non-associated (the bound moves with the unknown `Rn`) and the step
+//!    matrix non-symmetric. With the bounds `b = μ Rn` frozen at the current
+//!    iterate the laws are those of a box-constrained convex quadratic
+//!    programme; after it is solved, `b` is updated from its `Rn` (the outer
+//!    fixed point on the bound of Acary, Cadoux, Lemaréchal & Malick, ZAMM
+//!    91, 2011). Frozen bounds keep every linear system symmetric.
+//! 2. *Proximal point.* Without sliding the packing is hyperstatic: `W = H
+//!    M⁻¹ Hᵀ` is singular (self-stresses move no body). The QP gets the term
+//!    `ε/2 |R − R_prox|²`, so the matrix factorized is `W_EE + εI`, positive
+//!    definite; moving `R_prox` to the solution and solving again converges to
+//!    the exact solution nearest the warm start along the self-stresses. It
+//!    also makes the subproblem strictly convex, so it has one solution.
+//! 3. *Active set.* Each QP is solved by a primal active-set method: from an
+//!    admissible point, the equality-constrained minimiser on the `Eq` rows
+//!    (one Cholesky solve), a step along it up to the first bound it meets
+//!    (the ratio test: the iterate stays admissible and the objective
+//!    decreases, so it cannot cycle), that row joins the bound; at the
+//!    minimiser, every bound row whose multiplier has the wrong sign (a
+//!    contact that would interpenetrate, a rolling row whose velocity runs
+//!    along its torque) is released. It terminates when no row is blocked
+//!    and none is to be released.
+//!
+//! A step is solved when all three have settled and the exact law residual
+//! ([`Solver::law_residual`], the change a local solve would still make) is
+//! at most `CdParams::law_tolerance`. The pattern of the factorized matrix
+//! keeps three rows per contact (rows not `Eq` are identity rows), so the
+//! symbolic analysis (AMD ordering, elimination tree) depends on the contact
+//! list only and is reused while it is unchanged; the numeric factorization
+//! is redone when the `Eq` set changes. A step not solved within
+//! `CdParams::newton_max_iterations` linear solves, or whose factorization
+//! fails, falls back to nonlinear Gauss–Seidel from the warm start; every
+//! fallback is counted.
+
+use super::{Contact, Solver, law::Law};
+use crate::bed::Other;
+use crate::observer::ContactStatus;
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+use faer::linalg::cholesky::llt::factor::LltRegularization;
+use faer::sparse::linalg::cholesky::{
+    CholeskySymbolicParams, LltRef, SymbolicCholesky, SymmetricOrdering,
+    factorize_symbolic_cholesky,
+};
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
+use faer::{Conj, MatMut, Par, Side};
+
+/// Status of one row of a contact.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) enum Row {
+    Off,
+    Eq,
+    /// At the bound: the row's impulse is `c · Rn` (`c = ±μ`).
+    Bound(f64),
+    /// A friction row of a contact closed in this subproblem: no impulse
+    /// until the bound update has the contact's first normal impulse.
+    Pending,
+}
+
+/// A contact's Jacobian rows (normal, tangential, rolling × r) on one body,
+/// columns (vx, vy, ω).
+type Jac = [[f64; 3]; 3];
+
+/// What one iteration (one linear solve) did, for observers and statistics.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct NewtonIteration {
+    pub iteration: u32,
+    /// Rows whose status changed after the solve (blocked or released).
+    pub status_changes: u32,
+    /// Largest residual of the `Eq` rows' equations after the solve (g·dt).
+    pub residual: f64,
+    /// Fraction of the solve's step that was taken (the ratio test).
+    pub step_length: f64,
+    /// Rows at a bound.
+    pub bound_rows: u32,
+    /// Whether this iteration ended a subproblem and moved the proximal
+    /// centre and the bounds (an outer iteration).
+    pub outer: bool,
+}
+
+/// Outcome of a Newton solve of one step.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct NewtonReport {
+    pub converged: bool,
+    pub iterations: u32,
+    pub factorizations: u32,
+    /// Whether the symbolic analysis was redone (the contact list changed).
+    pub symbolic: bool,
+}
+
+/// Workspace of the Newton solver, kept across steps (the symbolic analysis
+/// and every buffer).
+#[derive(Default)]
+pub(super) struct Newton {
+    /// Contact keys the symbolic analysis was made for.
+    keys: Vec<u64>,
+    symbolic: Option<SymbolicCholesky<usize>>,
+    col_ptr: Vec<usize>,
+    row_idx: Vec<usize>,
+    values: Vec<f64>,
+    /// Per block of `W`: `(k, l, first value index of each of its columns)`.
+    blocks: Vec<(u32, u32, [usize; 3])>,
+    l_values: Vec<f64>,
+    mem: Option<MemBuffer>,
+    /// Per contact: its moving bodies (or `NONE`) and Jacobian on each.
+    jac: Vec<[(usize, Jac); 2]>,
+    /// Per contact: whether it has a tangential and a rolling row.
+    fr: Vec<(bool, bool)>,
+    /// Per body: velocity change per unit scaled impulse (translation, rotation).
+    pm: Vec<[f64; 2]>,
+    /// Contacts of each body (CSR).
+    body_start: Vec<usize>,
+    body_list: Vec<u32>,
+    rows: Vec<[Row; 3]>,
+    /// Scaled impulses (in m g dt; the rolling row M / r), the proximal
+    /// centre, the frozen bounds of the friction rows, local velocities (in
+    /// g dt; the rolling row ωr · r) and the targets of the rows.
+    r: Vec<[f64; 3]>,
+    rprox: Vec<[f64; 3]>,
+    u: Vec<[f64; 3]>,
+    target: Vec<[f64; 3]>,
+    /// Body velocities (vx, vy, ω) of the current impulses, and free ones.
+    q: Vec<[f64; 3]>,
+    qf: Vec<[f64; 3]>,
+    x: Vec<f64>,
+    /// Woodbury: per bound row `(its row, its normal row, c)`, the columns
+    /// `S⁻¹ u_j`, and the LU of the small capacitance matrix.
+    bound: Vec<(usize, usize, f64)>,
+    z: Vec<f64>,
+    cap: Option<faer::linalg::solvers::PartialPivLu<f64>>,
+}
+
+const NONE: usize = usize::MAX;
+
+/// Status tolerance (scaled units: g dt, m g dt): a multiplier must have
+/// the wrong sign by more than this to release a row, far below the law
+/// tolerance, so rounding cannot flip a status back and forth.
+const FLIP: f64 = 1e-11;
+
+impl Solver {
+    /// Whether every contact law already holds for the warm-started impulses
+    /// (the exact quiescence check: one residual pass, no iteration).
+    pub(super) fn quiescent(&self) -> bool {
+        self.law_residual() <= self.params.law_tolerance * self.params.gravity * self.params.dt
+    }
+
+    /// Solves the step from the warm start: `vf`, `wf` hold the free
+    /// velocities, the contacts their warm impulses. On success the
+    /// solver's velocities, impulses and statuses are the solution; on
+    /// failure they are left for the fallback to reset.
+    pub(super) fn newton_solve<F: FnMut(&NewtonIteration)>(&mut self, mut each: F) -> NewtonReport {
+        let mut rep = NewtonReport::default();
+        let gdt = self.params.gravity * self.params.dt;
+        let p = self.params.impulse_scale;
+        let law = self.params.law;
+        let mut nw = std::mem::take(&mut self.newton);
+        nw.setup(self, p);
+        if nw.symbolic_needed(&self.contacts) {
+            if nw.analyse(&self.contacts).is_err() {
+                self.newton = nw;
+                return rep;
+            }
+            rep.symbolic = true;
+        }
+        let lin_tol = 1e-3 * self.params.law_tolerance;
+        let eps = self.params.regularization;
+        nw.admissible_start(&law);
+        nw.rprox.clone_from(&nw.r);
+        nw.velocities(gdt);
+        let mut factored = false;
+        let mut settled = false;
+        for it in 1..=self.params.newton_max_iterations {
+            rep.iterations = it;
+            if !factored {
+                if nw.factor(eps, gdt).is_err() {
+                    break;
+                }
+                nw.prepare_woodbury(gdt);
+                rep.factorizations += 1;
+                factored = true;
+            }
+            let step = nw.eqp_step(eps, &law);
+            nw.velocities(gdt);
+            let mut changes = nw.block(&law, step);
+            if changes == 0 {
+                changes = nw.release(eps);
+            }
+            let mut view = NewtonIteration {
+                iteration: it,
+                status_changes: changes,
+                residual: nw.eq_residual(),
+                step_length: step,
+                bound_rows: nw.bound_rows(),
+                outer: false,
+            };
+            if changes == 0 {
+                changes = nw.activate_pending();
+                view.status_changes = changes;
+            }
+            if changes > 0 {
+                factored = false;
+                nw.velocities(gdt);
+                each(&view);
+                continue;
+            }
+            // The subproblem is solved; so is the step once the proximal
+            // term has vanished. Else move the proximal centre.
+            if view.residual <= lin_tol {
+                each(&view);
+                settled = true;
+                break;
+            }
+            view.outer = true;
+            each(&view);
+            nw.rprox.clone_from(&nw.r);
+        }
+        // The iterate is admissible even when unsettled: write it back, for
+        // the Gauss–Seidel round that follows or for the caller's check.
+        if rep.factorizations > 0 {
+            nw.write_back(self, p, gdt);
+            rep.converged = settled && self.law_residual() <= self.params.law_tolerance * gdt;
+        }
+        self.newton = nw;
+        rep
+    }
+}
+
+/// Statuses of a contact's rows at the start of a step: open, or closed
+/// with its friction rows as last step left them (stick for a new contact).
+fn initial_rows(c: &Contact, law: &Law, closed: bool, fr: (bool, bool)) -> [Row; 3] {
+    if !closed {
+        return [Row::Off; 3];
+    }
+    if c.r[0] <= 0.0 && !c.closed {
+        // Predicted to close across a gap: its friction follows once it
+        // carries load. (A touching contact, as in a packing placed by
+        // hand or by CA, sticks from the start.)
+        return [
+            Row::Eq,
+            if fr.0 { Row::Pending } else { Row::Off },
+            if fr.1 { Row::Pending } else { Row::Off },
+        ];
+    }
+    let t = if !fr.0 {
+        Row::Off
+    } else if c.status == ContactStatus::Sliding && law.mu_s.is_finite() && c.r[1] != 0.0 {
+        Row::Bound(law.mu_s.copysign(c.r[1]))
+    } else {
+        Row::Eq
+    };
+    let r = if !fr.1 {
+        Row::Off
+    } else if c.status == ContactStatus::Rolling && law.mu_r.is_finite() && c.r[2] != 0.0 {
+        Row::Bound(law.mu_r.copysign(c.r[2]))
+    } else {
+        Row::Eq
+    };
+    [Row::Eq, t, r]
+}
+
+/// `Jᵀ r`: the generalised impulse (x, y, torque) of row impulses `r`.
+#[inline]
+fn spread(j: &Jac, r: [f64; 3]) -> [f64; 3] {
+    [
+        j[0][0] * r[0] + j[1][0] * r[1] + j[2][0] * r[2],
+        j[0][1] * r[0] + j[1][1] * r[1] + j[2][1] * r[2],
+        j[0][2] * r[0] + j[1][2] * r[1] + j[2][2] * r[2],
+    ]
+}
+
+/// `J q`: the row velocities of a body velocity `q`.
+#[inline]
+fn gather(j: &Jac, q: [f64; 3]) -> [f64; 3] {
+    [
+        j[0][0] * q[0] + j[0][1] * q[1] + j[0][2] * q[2],
+        j[1][0] * q[0] + j[1][1] * q[1] + j[1][2] * q[2],
+        j[2][0] * q[0] + j[2][1] * q[1] + j[2][2] * q[2],
+    ]
+}
+
+impl Newton {
+    /// Per-step state: Jacobians, body lists, free velocities, targets, the
+    /// warm impulses and the initial statuses.
+    fn setup(&mut self, s: &Solver, p: f64) {
+        let gdt = s.params.gravity * s.params.dt;
+        let law = s.params.law;
+        let nb = s.v.len();
+        self.pm.clear();
+        self.pm
+            .extend((0..nb).map(|i| [p * s.inv_m[i], p * s.inv_i[i]]));
+        self.qf.clear();
+        self.qf
+            .extend((0..nb).map(|i| [s.vf[i].x, s.vf[i].y, s.wf[i]]));
+        self.jac.clear();
+        self.fr.clear();
+        self.rows.clear();
+        self.r.clear();
+        self.target.clear();
+        let mut count = vec![0usize; nb];
+        for c in &s.contacts {
+            let a = c.a as usize;
+            let rr = c.r_roll;
+            let ja = [[c.n.x, c.n.y, 0.0], [c.t.x, c.t.y, c.ra], [0.0, 0.0, rr]];
+            let mut sides = [(a, ja), (NONE, [[0.0; 3]; 3])];
+            count[a] += 1;
+            if let Other::Body(j) = c.b
+                && s.inv_m[j] > 0.0
+            {
+                let jb = [
+                    [-c.n.x, -c.n.y, 0.0],
+                    [-c.t.x, -c.t.y, c.rb],
+                    [0.0, 0.0, -rr],
+                ];
+                sides[1] = (j, jb);
+                count[j] += 1;
+            }
+            self.jac.push(sides);
+            let fr = (
+                c.frictional && law.mu_s > 0.0,
+                c.frictional && law.has_rolling_row(),
+            );
+            self.fr.push(fr);
+            let un = s.local_velocity(c)[0];
+            // Closed: loaded last step, touching, or closing within the step.
+            let closed = c.r[0] > 0.0 || c.closed || c.gap + s.params.dt * un < 0.0;
+            self.rows.push(initial_rows(c, &law, closed, fr));
+            self.r.push(if closed {
+                [c.r[0] / p, c.r[1] / p, c.r[2] / (p * rr)]
+            } else {
+                [0.0; 3]
+            });
+            self.target.push([c.un_min / gdt, 0.0, 0.0]);
+        }
+        self.u.clear();
+        self.u.resize(s.contacts.len(), [0.0; 3]);
+        self.body_start.clear();
+        self.body_start.push(0);
+        let mut acc = 0;
+        for &n in &count {
+            acc += n;
+            self.body_start.push(acc);
+        }
+        self.body_list.clear();
+        self.body_list.resize(acc, 0);
+        let mut fill = self.body_start.clone();
+        for (k, sides) in self.jac.iter().enumerate() {
+            for &(i, _) in sides {
+                if i != NONE {
+                    self.body_list[fill[i]] = k as u32;
+                    fill[i] += 1;
+                }
+            }
+        }
+    }
+
+    fn symbolic_needed(&self, contacts: &[Contact]) -> bool {
+        self.symbolic.is_none()
+            || self.keys.len() != contacts.len()
+            || self.keys.iter().zip(contacts).any(|(&k, c)| k != c.key)
+    }
+
+    /// The pattern of the lower triangle of `W` (3 rows per contact; a block
+    /// for every pair of contacts that share a moving body) and its symbolic
+    /// Cholesky analysis with an AMD ordering.
+    fn analyse(&mut self, contacts: &[Contact]) -> Result<(), ()> {
+        let nc = contacts.len();
+        let mut pairs: Vec<(u32, u32)> = (0..nc as u32).map(|k| (k, k)).collect();
+        for i in 0..self.body_start.len() - 1 {
+            let list = &self.body_list[self.body_start[i]..self.body_start[i + 1]];
+            for (x, &k) in list.iter().enumerate() {
+                for &l in &list[..x] {
+                    pairs.push((k.max(l), k.min(l)));
+                }
+            }
+        }
+        // Column-major order: by column block l, then row block k.
+        pairs.sort_unstable_by_key(|&(k, l)| (l, k));
+        pairs.dedup();
+        self.col_ptr.clear();
+        self.row_idx.clear();
+        self.blocks.clear();
+        self.blocks
+            .extend(pairs.iter().map(|&(k, l)| (k, l, [0usize; 3])));
+        let mut b0 = 0;
+        for l in 0..nc {
+            let mut b1 = b0;
+            while b1 < self.blocks.len() && self.blocks[b1].1 as usize == l {
+                b1 += 1;
+            }
+            for q in 0..3 {
+                self.col_ptr.push(self.row_idx.len());
+                for b in &mut self.blocks[b0..b1] {
+                    let k = b.0 as usize;
+                    b.2[q] = self.row_idx.len();
+                    let p0 = if k == l { q } else { 0 };
+                    self.row_idx.extend((p0..3).map(|p| 3 * k + p));
+                }
+            }
+            b0 = b1;
+        }
+        self.col_ptr.push(self.row_idx.len());
+        self.values.clear();
+        self.values.resize(self.row_idx.len(), 0.0);
+        let n = 3 * nc;
+        let sym = SymbolicSparseColMatRef::new_checked(n, n, &self.col_ptr, None, &self.row_idx);
+        let symbolic = factorize_symbolic_cholesky(
+            sym,
+            Side::Lower,
+            SymmetricOrdering::Amd,
+            CholeskySymbolicParams::default(),
+        )
+        .map_err(|_| ())?;
+        self.l_values.clear();
+        self.l_values.resize(symbolic.len_val(), 0.0);
+        let req = StackReq::any_of(&[
+            symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
+            symbolic.solve_in_place_scratch::<f64>(1, Par::Seq),
+        ]);
+        self.mem = Some(MemBuffer::try_new(req).map_err(|_| ())?);
+        self.symbolic = Some(symbolic);
+        self.keys.clear();
+        self.keys.extend(contacts.iter().map(|c| c.key));
+        Ok(())
+    }
+
+    /// Body velocities of the current impulses, `q = qf + M⁻¹ Hᵀ R`, and
+    /// the scaled local velocities `U = H q / (g dt)`.
+    fn velocities(&mut self, gdt: f64) {
+        self.q.clone_from(&self.qf);
+        for (sides, r) in self.jac.iter().zip(&self.r) {
+            for (i, j) in sides {
+                if *i != NONE {
+                    let g = spread(j, *r);
+                    let pm = self.pm[*i];
+                    let q = &mut self.q[*i];
+                    q[0] += g[0] * pm[0];
+                    q[1] += g[1] * pm[0];
+                    q[2] += g[2] * pm[1];
+                }
+            }
+        }
+        for (sides, u) in self.jac.iter().zip(self.u.iter_mut()) {
+            let mut acc = [0.0; 3];
+            for (i, j) in sides {
+                if *i != NONE {
+                    let v = gather(j, self.q[*i]);
+                    for p in 0..3 {
+                        acc[p] += v[p];
+                    }
+                }
+            }
+            *u = [acc[0] / gdt, acc[1] / gdt, acc[2] / gdt];
+        }
+    }
+
+    /// Numeric Cholesky factorization of `S`: `W + εI` on the `Eq` rows,
+    /// identity on the others.
+    fn factor(&mut self, eps: f64, gdt: f64) -> Result<(), ()> {
+        let is_eq = |rows: &[[Row; 3]], k: usize, p: usize| rows[k][p] == Row::Eq;
+        for &(k, l, pos) in &self.blocks {
+            let (k, l) = (k as usize, l as usize);
+            let mut b = [[0.0; 3]; 3];
+            for (i, jk) in &self.jac[k] {
+                if *i == NONE {
+                    continue;
+                }
+                for (i2, jl) in &self.jac[l] {
+                    if i2 != i {
+                        continue;
+                    }
+                    let pm = self.pm[*i];
+                    let m = [pm[0] / gdt, pm[0] / gdt, pm[1] / gdt];
+                    for p in 0..3 {
+                        for q in 0..3 {
+                            b[p][q] += jk[p][0] * m[0] * jl[q][0]
+                                + jk[p][1] * m[1] * jl[q][1]
+                                + jk[p][2] * m[2] * jl[q][2];
+                        }
+                    }
+                }
+            }
+            for q in 0..3 {
+                let p0 = if k == l { q } else { 0 };
+                for p in p0..3 {
+                    let idx = pos[q] + (p - p0);
+                    let active = is_eq(&self.rows, k, p) && is_eq(&self.rows, l, q);
+                    self.values[idx] = if k == l && p == q {
+                        if active { b[p][q] + eps } else { 1.0 }
+                    } else if active {
+                        b[p][q]
+                    } else {
+                        0.0
+                    };
+                }
+            }
+        }
+        let symbolic = self.symbolic.as_ref().ok_or(())?;
+        let n = 3 * self.jac.len();
+        let sym = SymbolicSparseColMatRef::new_checked(n, n, &self.col_ptr, None, &self.row_idx);
+        let a = SparseColMatRef::new(sym, &self.values);
+        let mem = self.mem.as_mut().ok_or(())?;
+        symbolic
+            .factorize_numeric_llt(
+                &mut self.l_values,
+                a,
+                Side::Lower,
+                LltRegularization::default(),
+                Par::Seq,
+                MemStack::new(mem),
+                Default::default(),
+            )
+            .map_err(|_| ())?;
+        Ok(())
+    }
+
+    /// `x ← S⁻¹ x` with the current factor.
+    fn solve_s(&mut self, x: &mut [f64]) {
+        let symbolic = self.symbolic.as_ref().expect("factorized");
+        let llt = LltRef::new(symbolic, &self.l_values);
+        let n = x.len();
+        let mem = self.mem.as_mut().expect("factorized");
+        llt.solve_in_place_with_conj(
+            Conj::No,
+            MatMut::from_column_major_slice_mut(x, n, 1),
+            Par::Seq,
+            MemStack::new(mem),
+        );
+    }
+
+    /// Friction coefficient of row 1 (sliding) or 2 (rolling).
+    fn mu(law: &Law, q: usize) -> f64 {
+        if q == 1 { law.mu_s } else { law.mu_r }
+    }
+
+    /// Off and pending rows carry no impulse; a bound row `c Rn`.
+    fn enforce(&mut self) {
+        for (r, rows) in self.r.iter_mut().zip(&self.rows) {
+            for q in 0..3 {
+                match rows[q] {
+                    Row::Off | Row::Pending => r[q] = 0.0,
+                    Row::Eq => {}
+                    Row::Bound(c) => r[q] = c * r[0],
+                }
+            }
+        }
+    }
+
+    /// Makes the warm impulses admissible: a friction row past its bound
+    /// goes onto it.
+    fn admissible_start(&mut self, law: &Law) {
+        for k in 0..self.rows.len() {
+            let rn = self.r[k][0];
+            for q in 1..3 {
+                let mu = Self::mu(law, q);
+                if self.rows[k][q] == Row::Eq
+                    && mu.is_finite()
+                    && rn > 0.0
+                    && self.r[k][q].abs() > mu * rn
+                {
+                    self.rows[k][q] = Row::Bound(mu.copysign(self.r[k][q]));
+                }
+            }
+        }
+        self.enforce();
+    }
+
+    /// At the end of a subproblem, the pending friction rows of contacts
+    /// that now carry a normal impulse become equations. Returns how many.
+    fn activate_pending(&mut self) -> u32 {
+        let mut n = 0;
+        for (rows, r) in self.rows.iter_mut().zip(&self.r) {
+            for q in 1..3 {
+                if rows[q] == Row::Pending && r[0] > 0.0 {
+                    rows[q] = Row::Eq;
+                    n += 1;
+                }
+            }
+        }
+        n
+    }
+
+    fn bound_rows(&self) -> u32 {
+        self.rows
+            .iter()
+            .flatten()
+            .filter(|r| matches!(r, Row::Bound(_)))
+            .count() as u32
+    }
+
+    /// Largest residual of the `Eq` rows, `|u* − U|`.
+    fn eq_residual(&self) -> f64 {
+        let mut worst: f64 = 0.0;
+        for ((rows, u), t) in self.rows.iter().zip(&self.u).zip(&self.target) {
+            for q in 0..3 {
+                if rows[q] == Row::Eq {
+                    worst = worst.max((t[q] - u[q]).abs());
+                }
+            }
+        }
+        worst
+    }
+
+    /// Woodbury columns of the bound rows: `u_j = c_j W e_b` on the `Eq`
+    /// rows, `Z = S⁻¹ U`, and the LU of `I + Vᵀ Z` (`V` picks each bound
+    /// row's normal row). Returns the number of bound rows.
+    fn prepare_woodbury(&mut self, gdt: f64) -> usize {
+        self.bound.clear();
+        for (k, rows) in self.rows.iter().enumerate() {
+            for q in 1..3 {
+                if let Row::Bound(c) = rows[q] {
+                    self.bound.push((3 * k + q, 3 * k, c));
+                }
+            }
+        }
+        let nb = self.bound.len();
+        self.cap = None;
+        if nb == 0 {
+            return 0;
+        }
+        let n = 3 * self.jac.len();
+        let mut z = std::mem::take(&mut self.z);
+        z.clear();
+        z.resize(nb * n, 0.0);
+        for j in 0..nb {
+            let (row, _, c) = self.bound[j];
+            let (k, q) = (row / 3, row % 3);
+            let col = &mut z[j * n..(j + 1) * n];
+            for (i, jk) in &self.jac[k] {
+                if *i == NONE {
+                    continue;
+                }
+                let pm = self.pm[*i];
+                // Velocity change of body i per unit impulse on row (k, q).
+                let dq = [jk[q][0] * pm[0], jk[q][1] * pm[0], jk[q][2] * pm[1]];
+                for &l in &self.body_list[self.body_start[*i]..self.body_start[*i + 1]] {
+                    let l = l as usize;
+                    let jl = self.jac[l].iter().find(|s| s.0 == *i).expect("listed").1;
+                    let du = gather(&jl, dq);
+                    for p in 0..3 {
+                        if self.rows[l][p] == Row::Eq {
+                            col[3 * l + p] += c * du[p] / gdt;
+                        }
+                    }
+                }
+            }
+        }
+        let mut col = std::mem::take(&mut self.x);
+        for j in 0..nb {
+            col.clear();
+            col.extend_from_slice(&z[j * n..(j + 1) * n]);
+            self.solve_s(&mut col);
+            z[j * n..(j + 1) * n].copy_from_slice(&col);
+        }
+        self.x = col;
+        let cap = faer::Mat::<f64>::from_fn(nb, nb, |a, b| {
+            let na = self.bound[a].1;
+            (if a == b { 1.0 } else { 0.0 }) + z[b * n + na]
+        });
+        self.cap = Some(cap.partial_piv_lu());
+        self.z = z;
+        nb
+    }
+
+    /// The minimiser on the `Eq` rows: solves `(W_EE + εI + W_EB C) Δ =
+    /// u* − U − ε (R − R_prox)` (Woodbury around the factor of `W_EE + εI`;
+    /// `C` makes each bound row `c Rn`), then takes it up to the first law
+    /// it would break (a normal impulse reaching zero, a friction impulse
+    /// reaching `μ Rn`). The full step stays in `self.x`.
+    fn eqp_step(&mut self, eps: f64, law: &Law) -> f64 {
+        let n = 3 * self.jac.len();
+        let mut x = std::mem::take(&mut self.x);
+        x.clear();
+        x.resize(n, 0.0);
+        for k in 0..self.rows.len() {
+            let (rows, u, t, r, rp) = (
+                self.rows[k],
+                self.u[k],
+                self.target[k],
+                self.r[k],
+                self.rprox[k],
+            );
+            for q in 0..3 {
+                if rows[q] == Row::Eq {
+                    x[3 * k + q] = t[q] - u[q] - eps * (r[q] - rp[q]);
+                }
+            }
+        }
+        self.solve_s(&mut x);
+        if let Some(cap) = &self.cap {
+            let nb = self.bound.len();
+            let rhs = faer::Mat::<f64>::from_fn(nb, 1, |a, _| x[self.bound[a].1]);
+            let alpha = faer::linalg::solvers::Solve::solve(cap, &rhs);
+            for j in 0..nb {
+                let aj = alpha[(j, 0)];
+                if aj != 0.0 {
+                    for (xi, zi) in x.iter_mut().zip(&self.z[j * n..(j + 1) * n]) {
+                        *xi -= zi * aj;
+                    }
+                }
+            }
+        }
+        // Ratio test.
+        let mut step: f64 = 1.0;
+        for k in 0..self.rows.len() {
+            let rows = self.rows[k];
+            if rows[0] != Row::Eq {
+                continue;
+            }
+            let d = [x[3 * k], x[3 * k + 1], x[3 * k + 2]];
+            let r = self.r[k];
+            if d[0] < 0.0 && r[0] + d[0] < 0.0 {
+                step = step.min((r[0] / -d[0]).max(0.0));
+            }
+            for q in 1..3 {
+                let mu = Self::mu(law, q);
+                if rows[q] != Row::Eq || !mu.is_finite() {
+                    continue;
+                }
+                for s in [1.0, -1.0] {
+                    // h(α) = μ (Rn + α dn) − s (Rq + α dq) ≥ 0.
+                    let h0 = mu * r[0] - s * r[q];
+                    let slope = mu * d[0] - s * d[q];
+                    if slope < 0.0 && h0 + slope < 0.0 {
+                        step = step.min((h0 / -slope).max(0.0));
+                    }
+                }
+            }
+        }
+        for k in 0..self.rows.len() {
+            for q in 0..3 {
+                if self.rows[k][q] == Row::Eq {
+                    self.r[k][q] += step * x[3 * k + q];
+                }
+            }
+        }
+        self.x = x;
+        self.enforce();
+        step
+    }
+
+    /// After a partial step: the rows that reached a bound join it (a
+    /// normal impulse at zero opens its contact). Returns how many.
+    fn block(&mut self, law: &Law, step: f64) -> u32 {
+        if step >= 1.0 {
+            return 0;
+        }
+        let mut changes = 0;
+        let tiny = 1e-13;
+        for k in 0..self.rows.len() {
+            if self.rows[k][0] != Row::Eq {
+                continue;
+            }
+            let r = self.r[k];
+            let d = [self.x[3 * k], self.x[3 * k + 1], self.x[3 * k + 2]];
+            if r[0] <= tiny && d[0] < 0.0 {
+                self.rows[k] = [Row::Off; 3];
+                self.r[k] = [0.0; 3];
+                changes += 1;
+                continue;
+            }
+            for q in 1..3 {
+                let mu = Self::mu(law, q);
+                if self.rows[k][q] != Row::Eq || !mu.is_finite() {
+                    continue;
+                }
+                for s in [1.0, -1.0] {
+                    let h0 = mu * r[0] - s * r[q];
+                    let slope = mu * d[0] - s * d[q];
+                    if h0 <= tiny * (1.0 + mu * r[0]) && slope < 0.0 {
+                        self.rows[k][q] = Row::Bound(s * mu);
+                        changes += 1;
+                        break;
+                    }
+                }
+            }
+        }
+        self.enforce();
+        changes
+    }
+
+    /// At the minimiser on the current rows: releases every row whose
+    /// multiplier has the wrong sign — an open contact that would
+    /// interpenetrate (its normal row alone; its friction rows are pending
+    /// until it carries a normal impulse), a friction row at its bound whose
+    /// velocity runs along its impulse. Returns how many.
+    fn release(&mut self, eps: f64) -> u32 {
+        let mut changes = 0;
+        for k in 0..self.rows.len() {
+            let (r, u, t, fr, rp) = (
+                self.r[k],
+                self.u[k],
+                self.target[k],
+                self.fr[k],
+                self.rprox[k],
+            );
+            let rows = &mut self.rows[k];
+            if rows[0] == Row::Off {
+                let g = u[0] - t[0] + eps * (r[0] - rp[0]);
+                if g < -FLIP {
+                    *rows = [
+                        Row::Eq,
+                        if fr.0 { Row::Pending } else { Row::Off },
+                        if fr.1 { Row::Pending } else { Row::Off },
+                    ];
+                    changes += 1;
+                }
+                continue;
+            }
+            for q in 1..3 {
+                if let Row::Bound(c) = rows[q] {
+                    if c * u[q] > FLIP {
+                        rows[q] = Row::Eq;
+                        changes += 1;
+                    }
+                }
+            }
+        }
+        changes
+    }
+
+    /// Writes the solution back into the solver: physical impulses,
+    /// statuses and body velocities.
+    fn write_back(&mut self, s: &mut Solver, p: f64, gdt: f64) {
+        for (r, rows) in self.r.iter_mut().zip(&self.rows) {
+            if rows[0] == Row::Off {
+                *r = [0.0; 3];
+            }
+            r[0] = r[0].max(0.0);
+        }
+        self.velocities(gdt);
+        for (k, c) in s.contacts.iter_mut().enumerate() {
+            let (r, rows) = (self.r[k], self.rows[k]);
+            c.r = [r[0] * p, r[1] * p, r[2] * p * c.r_roll];
+            c.status = if rows[0] == Row::Off {
+                ContactStatus::Open
+            } else if matches!(rows[2], Row::Bound(_)) {
+                ContactStatus::Rolling
+            } else if matches!(rows[1], Row::Bound(_)) || !c.frictional {
+                ContactStatus::Sliding
+            } else {
+                ContactStatus::Stick
+            };
+        }
+        for (i, q) in self.q.iter().enumerate() {
+            s.v[i] = glam::DVec2::new(q[0], q[1]);
+            s.omega[i] = q[2];
+        }
+    }
+}

@@ -1,0 +1,234 @@
+//! The experimental Newton step solver (`cd.solver = "newton"`) against
+//! hand-solved cases and against Gauss–Seidel where both converge.
+//!
+//! What it is pinned to do: solve a step's laws to the law tolerance
+//! (1e-7 g·dt) where the laws have a solution without bound rows (θc = 90°:
+//! no rolling, no sliding), accept a step whose warm start already solves it
+//! without iterating (exact quiescence), and hold rigid structures that
+//! Gauss–Seidel alone lets topple.
+
+mod common;
+
+use glam::DVec2;
+use granrec::bed::Bed;
+use granrec::cd::{CdStats, Solver, SolverKind, settle};
+use granrec::scene::{Method, Scene, SubstrateKind};
+
+fn scene(theta_c_deg: f64) -> Scene {
+    let mut s = Scene::default();
+    s.method = Method::Cd;
+    s.theta_c_deg = theta_c_deg;
+    s.substrate.kind = SubstrateKind::Floor;
+    s.box_.width_d = 32.0;
+    s.cd.solver = SolverKind::Newton;
+    s
+}
+
+/// A bed of fixed disks at the given centres (in d) and free disks on top.
+fn bed_with(s: &Scene, fixed: &[(f64, f64)], free: &[(f64, f64)]) -> Bed {
+    let d = s.diameter();
+    let mut bed = Bed::new(s);
+    for &(x, y) in fixed {
+        bed.push(DVec2::new(x * d, y * d), s.radius());
+    }
+    bed.n_fixed = fixed.len();
+    for &(x, y) in free {
+        bed.push(DVec2::new(x * d, y * d), s.radius());
+    }
+    bed
+}
+
+/// Counts the Newton iterations of each step.
+#[derive(Default)]
+struct PerStep {
+    current: (u64, u32),
+    most: u32,
+}
+
+impl granrec::observer::Observer for PerStep {
+    fn cd_newton_iteration(&mut self, step: u64, _: &granrec::cd::NewtonIteration) {
+        if self.current.0 != step {
+            self.current = (step, 0);
+        }
+        self.current.1 += 1;
+        self.most = self.most.max(self.current.1);
+    }
+}
+
+fn run_for(s: &Scene, bed: &mut Bed, seconds: f64) -> (Solver, CdStats) {
+    let (solver, stats, _) = run_counting(s, bed, seconds);
+    (solver, stats)
+}
+
+/// Runs `seconds` of CD; also returns the most Newton iterations of a step.
+fn run_counting(s: &Scene, bed: &mut Bed, seconds: f64) -> (Solver, CdStats, u32) {
+    let mut solver = Solver::new(s, bed);
+    let mut stats = CdStats::default();
+    let mut count = PerStep::default();
+    settle(&mut solver, bed, &mut stats, -1.0, seconds, &mut count).unwrap();
+    stats.finish();
+    (solver, stats, count.most)
+}
+
+fn largest_move(before: &[DVec2], bed: &Bed) -> f64 {
+    before
+        .iter()
+        .zip(&bed.pos)
+        .map(|(a, b)| (*a - *b).length())
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn the_solver_is_a_scene_choice() {
+    let s = Scene::from_toml("method = \"cd\"\n[cd]\nsolver = \"newton\"\n").unwrap();
+    assert_eq!(s.cd.solver, SolverKind::Newton);
+    assert_eq!(Scene::default().cd.solver, SolverKind::Nlgs);
+    let e = Scene::from_toml("[cd]\nsolver = \"fast\"\n").unwrap_err();
+    let e = format!("{e:#}");
+    assert!(
+        e.contains("line 2") && e.contains("newton") && e.contains("nlgs"),
+        "{e}"
+    );
+    // The default is not written out, so results keys of earlier runs hold.
+    assert!(!Scene::default().to_toml().contains("solver"));
+    assert!(scene(40.0).to_toml().contains("solver = \"newton\""));
+}
+
+#[test]
+fn a_disk_on_a_slope_sticks_with_the_exact_impulses_and_then_costs_nothing() {
+    // θc = 30°, the disk at 29° on one fixed disk: statics gives Rn = m g cos θ,
+    // Rt = −m g sin θ, M = m g r sin θ per unit time (law.rs tests); the
+    // solved step meets them to rounding, and every later step is accepted
+    // by the quiescence check without a Newton iteration.
+    let s = scene(30.0);
+    let t = 29f64.to_radians();
+    let mut bed = bed_with(&s, &[(8.0, 3.0)], &[(8.0 + t.sin(), 3.0 + t.cos())]);
+    let before = bed.pos.clone();
+    let (solver, st) = run_for(&s, &mut bed, 0.3);
+    assert_eq!(st.fallbacks, 0);
+    // At rest to the law tolerance: no step leaves a velocity above
+    // `law_tolerance · g dt`, so in 0.3 s nothing drifts further than that
+    // times 0.3 s (measured: 9e-10 d, a thousandth of the bound).
+    let drift = s.cd.law_tolerance * s.cd.gravity * s.cd.dt * 0.3;
+    assert!(
+        largest_move(&before, &bed) < drift,
+        "moved {} m",
+        largest_move(&before, &bed)
+    );
+    let (f, tq) = solver.imbalance(&bed);
+    assert!(f < 1e-9 && tq < 1e-9, "imbalance {f} m g, {tq} m g r");
+    assert!(
+        st.max_law_residual <= s.cd.law_tolerance,
+        "{}",
+        st.max_law_residual
+    );
+    assert!(
+        st.quiescent_steps >= st.steps - 2,
+        "{} of {} steps quiescent",
+        st.quiescent_steps,
+        st.steps
+    );
+    // One degree above θc it rolls off.
+    let t = 31f64.to_radians();
+    let mut bed = bed_with(&s, &[(8.0, 3.0)], &[(8.0 + t.sin(), 3.0 + t.cos())]);
+    let before = bed.pos.clone();
+    run_for(&s, &mut bed, 0.3);
+    assert!(
+        largest_move(&before, &bed) > 0.05 * s.diameter(),
+        "the disk at 31° did not roll"
+    );
+}
+
+#[test]
+fn a_cold_column_and_a_leaning_chain_stand_exactly_in_a_handful_of_iterations() {
+    // θc = 90°: a 200-disk column on one fixed disk, and a 30-disk chain
+    // leaning at 20°, each one rigid body. Gauss–Seidel needs 57 188 sweeps
+    // for the column from cold and lets the chain topple (hard_cases.rs).
+    let s = scene(90.0);
+    let col: Vec<(f64, f64)> = (1..=200).map(|k| (8.0, 3.0 + k as f64)).collect();
+    let mut bed = bed_with(&s, &[(8.0, 3.0)], &col);
+    let before = bed.pos.clone();
+    let (solver, st, most) = run_counting(&s, &mut bed, 0.1);
+    assert_eq!(st.fallbacks, 0);
+    // Measured: 3 (one solve and two proximal refinements), then nothing.
+    assert!(most <= 5, "{most} Newton iterations in a step");
+    assert!(
+        st.quiescent_steps + 1 >= st.steps,
+        "{} of {}",
+        st.quiescent_steps,
+        st.steps
+    );
+    assert!(largest_move(&before, &bed) < 1e-9 * s.diameter());
+    let (f, _) = solver.imbalance(&bed);
+    assert!(f < 1e-9, "imbalance {f} m g");
+
+    let (sn, cs) = 20f64.to_radians().sin_cos();
+    let chain: Vec<(f64, f64)> = (1..=30)
+        .map(|k| (4.0 + k as f64 * sn, 0.5 + k as f64 * cs))
+        .collect();
+    let mut bed = bed_with(&s, &[(4.0, 0.5)], &chain);
+    let before = bed.pos.clone();
+    let (_, st, most) = run_counting(&s, &mut bed, 0.3);
+    assert_eq!(st.fallbacks, 0);
+    // The tip, 30 d up, drifts by rounding; the exact check catches it every
+    // few steps and one iteration restores the solution (measured: at most
+    // 3 iterations in a step).
+    assert!(most <= 5, "{most} Newton iterations in a step");
+    assert!(st.max_law_residual <= s.cd.law_tolerance);
+    // Each of the 30 contacts may leave a relative velocity up to the law
+    // tolerance, so the tip may drift by 30 times that over 0.3 s
+    // (measured: 6e-8 d, a five-hundredth of the bound).
+    let drift = 30.0 * s.cd.law_tolerance * s.cd.gravity * s.cd.dt * 0.3;
+    assert!(
+        largest_move(&before, &bed) < drift,
+        "the chain moved {} d",
+        largest_move(&before, &bed) / s.diameter()
+    );
+}
+
+#[test]
+fn at_ninety_degrees_newton_and_gauss_seidel_agree_and_meet_ca() {
+    // At θc = 90° nothing may move once landed, so CD deposition must give
+    // CA's packing; both solvers solve the same step problem. Newton solves
+    // every step there (no fallback), each to the law tolerance.
+    let mut gaps = Vec::new();
+    for seed in 1..=4 {
+        let mut s = common::ca_scene(90.0, 150, seed);
+        s.box_.width_d = 16.0;
+        let ca = granrec::deposition::run(&s, &mut ()).unwrap();
+        s.method = Method::Cd;
+        s.cd.solver = SolverKind::Newton;
+        let newton = granrec::deposition::run(&s, &mut ()).unwrap();
+        s.cd.solver = SolverKind::Nlgs;
+        let nlgs = granrec::deposition::run(&s, &mut ()).unwrap();
+        let st = newton.cd.as_ref().unwrap();
+        common::assert_cd_end_state("newton at 90°", &newton, &s, 1e-6);
+        assert_eq!(st.fallbacks, 0, "seed {seed}");
+        assert_eq!(st.unconverged_steps, 0, "seed {seed}");
+        assert!(
+            st.max_law_residual <= 1e-6,
+            "seed {seed}: law residual {}",
+            st.max_law_residual
+        );
+        assert!(
+            st.quiescent_steps * 3 > st.steps,
+            "seed {seed}: few quiescent steps"
+        );
+        let (rc, rn, rg) = (
+            ca.metrics.rho.unwrap(),
+            newton.metrics.rho.unwrap(),
+            nlgs.metrics.rho.unwrap(),
+        );
+        // Same step problem, same packing (measured: within 0.0031).
+        assert!(
+            (rn - rg).abs() < 0.005,
+            "seed {seed}: newton {rn} nlgs {rg}"
+        );
+        gaps.push(rn - rc);
+    }
+    // The paper: CD meets CA at 90°. On average over the seeds (seed 4
+    // topples a branch in both solvers, +0.022: an overhang whose support
+    // would need tension before later disks prop it).
+    let mean = gaps.iter().sum::<f64>() / gaps.len() as f64;
+    assert!(mean.abs() < 0.01, "newton − CA {mean} on average, {gaps:?}");
+}
