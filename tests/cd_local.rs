@@ -1,6 +1,8 @@
 //! Contact dynamics against hand-solved cases: one disk on a slope of one
 //! fixed disk, a disk in a pocket, a rigid column, steepest descent.
 
+mod common;
+
 use glam::DVec2;
 use granrec::bed::Bed;
 use granrec::cd::{CdStats, Solver, settle};
@@ -13,20 +15,6 @@ fn scene(theta_c_deg: f64) -> Scene {
     s.substrate.kind = SubstrateKind::Floor;
     s.box_.width_d = 16.0;
     s
-}
-
-/// A bed of fixed disks at the given centres (in d) and free disks on top.
-fn bed_with(s: &Scene, fixed: &[(f64, f64)], free: &[(f64, f64)]) -> Bed {
-    let d = s.diameter();
-    let mut bed = Bed::new(s);
-    for &(x, y) in fixed {
-        bed.push(DVec2::new(x * d, y * d), s.radius());
-    }
-    bed.n_fixed = fixed.len();
-    for &(x, y) in free {
-        bed.push(DVec2::new(x * d, y * d), s.radius());
-    }
-    bed
 }
 
 fn on_slope(theta_deg: f64) -> (f64, f64) {
@@ -49,7 +37,7 @@ fn a_disk_sticks_one_degree_below_the_critical_angle_and_rolls_one_above() {
         let d = s.diameter();
         // Below: stays put for a full second of simulated time (333 steps).
         let start = on_slope(tc - 1.0);
-        let mut bed = bed_with(&s, &[(8.0, 3.0)], &[start]);
+        let mut bed = common::bed_with(&s, &[(8.0, 3.0)], &[start]);
         let p0 = bed.pos[1];
         let (solver, _) = run_for(&s, &mut bed, 1.0);
         let moved = (bed.pos[1] - p0).length() / d;
@@ -63,7 +51,7 @@ fn a_disk_sticks_one_degree_below_the_critical_angle_and_rolls_one_above() {
             "static balance: force {f}, torque {t}"
         );
         // Above: rolls off its support within the second.
-        let mut bed = bed_with(&s, &[(8.0, 3.0)], &[on_slope(tc + 1.0)]);
+        let mut bed = common::bed_with(&s, &[(8.0, 3.0)], &[on_slope(tc + 1.0)]);
         let p0 = bed.pos[1];
         run_for(&s, &mut bed, 1.0);
         let moved = (bed.pos[1] - p0).length() / d;
@@ -87,7 +75,7 @@ fn a_disk_in_a_pocket_carries_the_statics_solution() {
         if frictionless {
             s.effects.sliding_friction = Some(0.0);
         }
-        let mut bed = bed_with(&s, &[(7.5, 3.0), (8.5, 3.0)], &[(8.0, 3.0 + h)]);
+        let mut bed = common::bed_with(&s, &[(7.5, 3.0), (8.5, 3.0)], &[(8.0, 3.0 + h)]);
         let p0 = bed.pos[2];
         let (mut solver, st) = run_for(&s, &mut bed, 0.3);
         assert_eq!(st.unconverged_steps, 0);
@@ -134,7 +122,7 @@ fn a_twenty_disk_column_stands_when_rolling_is_rigid() {
         let mut s = scene(90.0);
         s.cd.tolerance = tol;
         s.cd.max_sweeps = 5000;
-        let mut bed = bed_with(&s, &[(8.0, 3.0)], &col);
+        let mut bed = common::bed_with(&s, &[(8.0, 3.0)], &col);
         let before = bed.pos.clone();
         let (solver, _) = run_for(&s, &mut bed, 1.0);
         let sideways = (1..bed.len())
@@ -160,7 +148,7 @@ fn a_twenty_disk_column_stands_when_rolling_is_rigid() {
     let tilted: Vec<(f64, f64)> = (1..=20)
         .map(|k| (8.0 + 0.02 * k as f64 / 20f64.sqrt(), 3.0 + k as f64))
         .collect();
-    let mut bed = bed_with(&s60, &[(8.0, 3.0)], &tilted);
+    let mut bed = common::bed_with(&s60, &[(8.0, 3.0)], &tilted);
     let top0 = bed.pos[20];
     run_for(&s60, &mut bed, 2.0);
     assert!(
@@ -172,7 +160,7 @@ fn a_twenty_disk_column_stands_when_rolling_is_rigid() {
 #[test]
 fn steepest_descent_rolls_off_a_disk_placed_slightly_off_centre() {
     let s = scene(0.0);
-    let mut bed = bed_with(
+    let mut bed = common::bed_with(
         &s,
         &[(8.0, 3.0)],
         &[(8.0 + 0.01, 3.0 + (1.0f64 - 0.0001).sqrt())],
@@ -193,7 +181,7 @@ fn coulomb_sliding_is_an_effect_a_scene_can_add() {
     for (mu, holds) in [(1.0, true), (0.3, false)] {
         let mut s = scene(90.0);
         s.effects.sliding_friction = Some(mu);
-        let mut bed = bed_with(&s, &[(8.0, 3.0)], &[on_slope(30.0)]);
+        let mut bed = common::bed_with(&s, &[(8.0, 3.0)], &[on_slope(30.0)]);
         let p0 = bed.pos[1];
         run_for(&s, &mut bed, 0.5);
         let moved = (bed.pos[1] - p0).length() / s.diameter();
@@ -214,7 +202,7 @@ fn restitution_uses_the_impact_velocity_so_a_bouncing_disk_comes_to_rest() {
     // With the velocity at the start of the step, the bounces decay as e^k.
     let mut s = scene(0.0);
     s.effects.restitution = 0.5;
-    let mut bed = bed_with(&s, &[], &[(8.0, 2.5)]);
+    let mut bed = common::bed_with(&s, &[], &[(8.0, 2.5)]);
     let mut solver = Solver::new(&s, &bed);
     let mut stats = CdStats::default();
     let rested = settle(
@@ -244,7 +232,7 @@ fn restitution_is_an_effect_a_scene_can_add() {
     for e in [0.0, 0.5] {
         let mut s = scene(0.0);
         s.effects.restitution = e;
-        let mut bed = bed_with(&s, &[], &[(8.0, 2.5)]);
+        let mut bed = common::bed_with(&s, &[], &[(8.0, 2.5)]);
         let mut solver = Solver::new(&s, &bed);
         let mut up: f64 = 0.0;
         for _ in 0..60 {

@@ -24,20 +24,6 @@ fn scene(theta_c_deg: f64) -> Scene {
     s
 }
 
-/// A bed of fixed disks at the given centres (in d) and free disks on top.
-fn bed_with(s: &Scene, fixed: &[(f64, f64)], free: &[(f64, f64)]) -> Bed {
-    let d = s.diameter();
-    let mut bed = Bed::new(s);
-    for &(x, y) in fixed {
-        bed.push(DVec2::new(x * d, y * d), s.radius());
-    }
-    bed.n_fixed = fixed.len();
-    for &(x, y) in free {
-        bed.push(DVec2::new(x * d, y * d), s.radius());
-    }
-    bed
-}
-
 /// Counts the Newton iterations of each step.
 #[derive(Default)]
 struct PerStep {
@@ -102,7 +88,7 @@ fn a_disk_on_a_slope_sticks_with_the_exact_impulses_and_then_costs_nothing() {
     // by the quiescence check without a Newton iteration.
     let s = scene(30.0);
     let t = 29f64.to_radians();
-    let mut bed = bed_with(&s, &[(8.0, 3.0)], &[(8.0 + t.sin(), 3.0 + t.cos())]);
+    let mut bed = common::bed_with(&s, &[(8.0, 3.0)], &[(8.0 + t.sin(), 3.0 + t.cos())]);
     let before = bed.pos.clone();
     let (solver, st) = run_for(&s, &mut bed, 0.3);
     assert_eq!(st.fallbacks, 0);
@@ -130,7 +116,7 @@ fn a_disk_on_a_slope_sticks_with_the_exact_impulses_and_then_costs_nothing() {
     );
     // One degree above θc it rolls off.
     let t = 31f64.to_radians();
-    let mut bed = bed_with(&s, &[(8.0, 3.0)], &[(8.0 + t.sin(), 3.0 + t.cos())]);
+    let mut bed = common::bed_with(&s, &[(8.0, 3.0)], &[(8.0 + t.sin(), 3.0 + t.cos())]);
     let before = bed.pos.clone();
     run_for(&s, &mut bed, 0.3);
     assert!(
@@ -146,7 +132,7 @@ fn a_cold_column_and_a_leaning_chain_stand_exactly_in_a_handful_of_iterations() 
     // for the column from cold and lets the chain topple (hard_cases.rs).
     let s = scene(90.0);
     let col: Vec<(f64, f64)> = (1..=200).map(|k| (8.0, 3.0 + k as f64)).collect();
-    let mut bed = bed_with(&s, &[(8.0, 3.0)], &col);
+    let mut bed = common::bed_with(&s, &[(8.0, 3.0)], &col);
     let before = bed.pos.clone();
     let (solver, st, most) = run_counting(&s, &mut bed, 0.1);
     assert_eq!(st.fallbacks, 0);
@@ -166,7 +152,7 @@ fn a_cold_column_and_a_leaning_chain_stand_exactly_in_a_handful_of_iterations() 
     let chain: Vec<(f64, f64)> = (1..=30)
         .map(|k| (4.0 + k as f64 * sn, 0.5 + k as f64 * cs))
         .collect();
-    let mut bed = bed_with(&s, &[(4.0, 0.5)], &chain);
+    let mut bed = common::bed_with(&s, &[(4.0, 0.5)], &chain);
     let before = bed.pos.clone();
     let (_, st, most) = run_counting(&s, &mut bed, 0.3);
     assert_eq!(st.fallbacks, 0);

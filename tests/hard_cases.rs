@@ -143,20 +143,6 @@ fn cd_scene(theta_c_deg: f64, substrate: SubstrateKind, width_d: f64) -> Scene {
     s
 }
 
-/// A bed of fixed disks at the given centres (in d) and free disks on top.
-fn bed_with(s: &Scene, fixed: &[(f64, f64)], free: &[(f64, f64)]) -> Bed {
-    let d = s.diameter();
-    let mut bed = Bed::new(s);
-    for &(x, y) in fixed {
-        bed.push(DVec2::new(x * d, y * d), s.radius());
-    }
-    bed.n_fixed += fixed.len();
-    for &(x, y) in free {
-        bed.push(DVec2::new(x * d, y * d), s.radius());
-    }
-    bed
-}
-
 fn settle_for(s: &Scene, bed: &mut Bed, seconds: f64, g: &mut Guard) -> (Solver, CdStats, bool) {
     let mut solver = Solver::new(s, bed);
     let mut stats = CdStats::default();
@@ -320,7 +306,7 @@ fn a_two_hundred_disk_column_stands_when_rolling_is_rigid() {
     let mut s = cd_scene(90.0, SubstrateKind::Floor, 16.0);
     s.cd.max_sweeps = 100_000;
     let col: Vec<(f64, f64)> = (1..=200).map(|k| (8.0, 0.5 + k as f64)).collect();
-    let mut bed = bed_with(&s, &[(8.0, 0.5)], &col);
+    let mut bed = common::bed_with(&s, &[(8.0, 0.5)], &col);
     let before = bed.pos.clone();
     let mut g = Guard::new(&s);
     let (solver, stats, _) = settle_for(&s, &mut bed, 0.3, &mut g);
@@ -346,7 +332,7 @@ fn leaning_chain(s: &Scene, n: usize, lean_deg: f64) -> Bed {
     let chain: Vec<(f64, f64)> = (1..=n)
         .map(|k| (4.0 + k as f64 * sn, 0.5 + k as f64 * cs))
         .collect();
-    bed_with(s, &[(4.0, 0.5)], &chain)
+    common::bed_with(s, &[(4.0, 0.5)], &chain)
 }
 
 /// A 30-disk chain leaning at 20° at θc = 90°, settled for `seconds`:
@@ -438,7 +424,7 @@ fn a_disk_released_exactly_above_a_disk_centre_stays_balanced_and_finite() {
     // equilibrium: with a vertical normal nothing breaks the symmetry, so CD
     // keeps it balanced (CA tosses a seeded coin instead, tests/ca_degenerate).
     let s = cd_scene(0.0, SubstrateKind::Floor, 16.0);
-    let mut bed = bed_with(&s, &[(8.0, 0.5)], &[(8.0, 1.6)]);
+    let mut bed = common::bed_with(&s, &[(8.0, 0.5)], &[(8.0, 1.6)]);
     let mut g = Guard::new(&s);
     let (solver, stats, rested) = settle_for(&s, &mut bed, 1.0, &mut g);
     g.check("on top of a centre", 1e-3, &s, 1);
@@ -520,7 +506,7 @@ fn grazing_contacts_do_not_hold_a_falling_disk() {
     let s = cd_scene(40.0, SubstrateKind::Floor, 16.0);
     let d = s.diameter();
     for offset in [1.0, 1.0 - 1e-9] {
-        let mut bed = bed_with(&s, &[(8.0, 3.0)], &[(8.0 + offset, 3.0)]);
+        let mut bed = common::bed_with(&s, &[(8.0, 3.0)], &[(8.0 + offset, 3.0)]);
         let mut g = Guard::new(&s);
         let (_, _, rested) = settle_for(&s, &mut bed, 2.0, &mut g);
         g.check(&format!("grazing at {offset} d"), 1e-3, &s, 1);

@@ -4,6 +4,21 @@
 use granrec::bed::{Bed, Other};
 use granrec::scene::{Method, Scene};
 
+/// The scene's substrate plus fixed disks at the given centres (in d) and
+/// free disks on top.
+pub fn bed_with(s: &Scene, fixed: &[(f64, f64)], free: &[(f64, f64)]) -> Bed {
+    let d = s.diameter();
+    let mut bed = Bed::new(s);
+    for &(x, y) in fixed {
+        bed.push(glam::DVec2::new(x * d, y * d), s.radius());
+    }
+    bed.n_fixed += fixed.len();
+    for &(x, y) in free {
+        bed.push(glam::DVec2::new(x * d, y * d), s.radius());
+    }
+    bed
+}
+
 pub fn ca_scene(theta_c_deg: f64, count: i64, seed: i64) -> Scene {
     let mut s = Scene::default();
     s.method = Method::Ca;
