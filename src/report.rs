@@ -147,6 +147,22 @@ pub fn table(scene: &Scene, out: &RunOutput) -> String {
             cd.mean_contacts,
             cd.visits as f64 / cd.sweeps.max(1) as f64
         );
+        if cd.newton_iterations > 0 || cd.quiescent_steps > 0 {
+            s += &format!(
+                "  CD Newton               {} quiescent steps, {} iterations, {} factorizations, {} symbolic analyses, {} fallbacks to Gauss–Seidel\n",
+                cd.quiescent_steps,
+                cd.newton_iterations,
+                cd.factorizations,
+                cd.symbolic_analyses,
+                cd.fallbacks
+            );
+        }
+        if cd.wait_cap_hits > 0 {
+            s += &format!(
+                "  CD releases at the cap  {} (the bed was not at rest after release.max_wait_s)\n",
+                cd.wait_cap_hits
+            );
+        }
         if cd.cg_solves > 0 {
             s += &format!(
                 "  CD conjugate gradients  {} solves, {:.1} iterations each\n",
