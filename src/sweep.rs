@@ -9,7 +9,8 @@
 //!   key (a SHA-256 of its full scene) is already there. The one line that
 //!   may be cut is an incomplete last line (no newline) after complete runs,
 //!   which a sweep killed while writing leaves; the cut is reported.
-//! - One sweep at a time per file: a sweep holds an advisory lock on it.
+//! - One sweep at a time per file: a sweep holds an advisory lock on it. An
+//!   append that fails midway (a full disk) is cut back and stops the sweep.
 //! - Canonical order: lines are appended in completion order while the sweep
 //!   runs; once every run of the sweep is present the whole file — every run
 //!   of every sweep it holds, each line byte for byte — is rewritten sorted
@@ -24,7 +25,7 @@
 use crate::deposition;
 use crate::report;
 use crate::scene::{Method, Scene};
-use anyhow::{Context, Result, bail, ensure};
+use anyhow::{Context, Result, anyhow, bail, ensure};
 use rayon::prelude::*;
 use serde_json::Value;
 use sha2::{Digest, Sha256};
@@ -426,18 +427,27 @@ pub fn run_sweep(
     } else {
         bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
     }
-    let writer = Mutex::new(file);
-    let results: Vec<Result<()>> = pending
+    // The file, and the error of an append that failed: once there is one,
+    // no run starts or is written.
+    let writer = Mutex::new((file, None::<anyhow::Error>));
+    let poisoned = || anyhow!("a results writer failed");
+    let results: Vec<Result<bool>> = pending
         .par_iter()
         .map(|job| {
+            if writer.lock().map_err(|_| poisoned())?.1.is_some() {
+                return Ok(false);
+            }
             let run = deposition::run(&job.scene, &mut ())?;
             let line = record_line(job, &run)?;
-            let mut w = writer
-                .lock()
-                .map_err(|_| anyhow::anyhow!("a results writer failed"))?;
-            w.write_all(line.as_bytes())
-                .with_context(|| format!("appending to {}", out.display()))?;
-            w.flush()?;
+            let mut w = writer.lock().map_err(|_| poisoned())?;
+            let (f, failed) = &mut *w;
+            if failed.is_some() {
+                return Ok(false);
+            }
+            if let Err(e) = append(f, line.as_bytes(), out) {
+                *failed = Some(e);
+                return Ok(false);
+            }
             bar.inc(1);
             bar.set_message(format!(
                 "{} θc={} seed {}",
@@ -445,20 +455,22 @@ pub fn run_sweep(
                 job.scene.theta_c_deg,
                 job.scene.seed()
             ));
-            Ok(())
+            Ok(true)
         })
         .collect();
     bar.finish_and_clear();
-    let file = writer
-        .into_inner()
-        .map_err(|_| anyhow::anyhow!("a results writer failed"))?;
-    for r in results {
-        r?;
-        report.ran += 1;
+    let (file, failed) = writer.into_inner().map_err(|_| poisoned())?;
+    if let Some(e) = failed {
+        return Err(e);
     }
+    for r in results {
+        if r? {
+            report.ran += 1;
+        }
+    }
+    let now = read_results_from(file.try_clone()?, out)?;
     // Every run of the sweep present: rewrite the whole file, every run of
     // every sweep in it, in canonical order (still under the lock).
-    let now = read_results_from(file.try_clone()?, out)?;
     let keys = now.keys();
     if jobs.iter().all(|j| keys.contains(j.key.as_str())) {
         write_canonical(out, now.runs)?;
@@ -466,6 +478,32 @@ pub fn run_sweep(
     }
     drop(file);
     Ok(report)
+}
+
+/// Appends `bytes` (whole lines) to the results file, or nothing: should the
+/// write fail midway (a full disk, a quota), the file is cut back to its
+/// length before it, so that no partial line is left for the next one to
+/// follow, and the error is returned.
+fn append(f: &mut std::fs::File, bytes: &[u8], out: &Path) -> Result<()> {
+    let name = out.display();
+    let before = f
+        .metadata()
+        .with_context(|| format!("appending to {name}"))?
+        .len();
+    let Err(e) = f.write_all(bytes) else {
+        return Ok(());
+    };
+    // Part of the line may be written: cut it, whatever the error.
+    Err(match f.set_len(before) {
+        Ok(()) => anyhow!(e).context(format!(
+            "appending to {name}; the sweep stopped, the partial line was removed and every run \
+             before it is kept"
+        )),
+        Err(c) => anyhow!(e).context(format!(
+            "appending to {name}, and cutting the partial line it left failed too ({c}): the \
+             last line of {name} is incomplete"
+        )),
+    })
 }
 
 /// The JSON line of a finished run: its record plus the sweep's bookkeeping.

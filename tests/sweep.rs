@@ -387,6 +387,78 @@ fn merge_refuses_two_different_runs_under_one_key() {
     assert_eq!(std::fs::read(&b).unwrap(), before);
 }
 
+/// `granrec ARGS` in a process that may write files of at most `limit`
+/// bytes (RLIMIT_FSIZE, SIGXFSZ ignored): a write past it fails with EFBIG
+/// after writing what fits, as on a full disk. Returns (success, stderr).
+#[cfg(unix)]
+fn granrec_with_file_size_limit(args: &[&str], limit: u64) -> (bool, String) {
+    use std::os::unix::process::CommandExt;
+    let mut cmd = bin();
+    cmd.args(args);
+    // SAFETY: only async-signal-safe calls between fork and exec.
+    unsafe {
+        cmd.pre_exec(move || {
+            let lim = libc::rlimit {
+                rlim_cur: limit as libc::rlim_t,
+                rlim_max: limit as libc::rlim_t,
+            };
+            if libc::setrlimit(libc::RLIMIT_FSIZE, &lim) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
+            Ok(())
+        });
+    }
+    let o = cmd.output().unwrap();
+    (
+        o.status.success(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+#[cfg(unix)]
+#[test]
+fn a_write_that_fails_midway_leaves_the_results_file_as_it_was() {
+    let d = dir("full-disk");
+    let p = d.join("res.jsonl");
+    let ps = p.to_str().unwrap();
+    small_sweep(&p, &["--theta-c", "0,40", "--seeds", "2"]);
+    let before = std::fs::read(&p).unwrap();
+    let listing = names(&d);
+    // Room for 100 more bytes: the next run's line (longer) is cut short.
+    let limit = before.len() as u64 + 100;
+    let mut args: Vec<&str> = SMALL.to_vec();
+    args.extend(["--particles", "60", "--theta-c", "0,40,80", "--seeds", "2"]);
+    args.extend(["--out", ps]);
+    let (ok, err) = granrec_with_file_size_limit(&args, limit);
+    assert!(!ok, "the sweep succeeded past the limit: {err}");
+    assert_eq!(
+        std::fs::read(&p).unwrap().len(),
+        before.len(),
+        "the failed append left bytes behind"
+    );
+    assert_eq!(std::fs::read(&p).unwrap(), before);
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(err.contains("the partial line was removed"), "{err}");
+    assert_eq!(names(&d), listing);
+    // The file resumes as if nothing happened.
+    let err = small_sweep(&p, &["--theta-c", "0,40,80", "--seeds", "2"]);
+    assert!(
+        err.contains("4 already in") && !err.contains("cut"),
+        "{err}"
+    );
+    assert_eq!(content(&p).len(), 6);
+    // The atomic rewrite of a merge that cannot write its temporary file
+    // fails before its rename: the file it would replace is untouched.
+    let before = std::fs::read(&p).unwrap();
+    let listing = names(&d);
+    let (ok, err) = granrec_with_file_size_limit(&["merge", "--out", ps, ps], 100);
+    assert!(!ok, "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert_eq!(std::fs::read(&p).unwrap(), before);
+    assert_eq!(names(&d), listing, "a temporary file was left");
+}
+
 #[test]
 fn figures_refuse_to_average_runs_of_different_sizes() {
     let d = dir("mixed");
