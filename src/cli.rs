@@ -151,6 +151,12 @@ fn run_sweep(a: &SweepArgs) -> Result<()> {
             a.out.display()
         );
     }
+    if let Some(line) = report.terminated {
+        eprintln!(
+            "granrec sweep: the last run of {} (line {line}) had no final newline: kept, newline added",
+            a.out.display()
+        );
+    }
     eprintln!(
         "granrec sweep: {} runs, {} already in {}, {} run now{}{}",
         report.total,

@@ -7,8 +7,10 @@
 //!   an error naming the file and the line, and nothing is written.
 //! - Resuming: a sweep started again on the same file skips every run whose
 //!   key (a SHA-256 of its full scene) is already there. The one line that
-//!   may be cut is an incomplete last line (no newline) after complete runs,
-//!   which a sweep killed while writing leaves; the cut is reported.
+//!   may be cut is an incomplete last line (no newline) that is not a run
+//!   record, after complete runs, which a sweep killed while writing leaves;
+//!   the cut is reported. A last line that is a whole record without its
+//!   newline (an editor, `head -c`) is a run: kept, and the newline added.
 //! - One sweep at a time per file: a sweep holds an advisory lock on it. An
 //!   append that fails midway (a full disk) is cut back and stops the sweep.
 //! - Canonical order: lines are appended in completion order while the sweep
@@ -199,11 +201,15 @@ pub struct Run {
 pub struct Results {
     /// Every complete run, in file order.
     pub runs: Vec<Run>,
-    /// Byte length of the complete lines.
+    /// Byte length of the runs.
     pub complete_len: u64,
-    /// An incomplete last line (no newline), as a run killed while writing
-    /// leaves it: its line number and length in bytes. It is not a run.
+    /// An incomplete last line (no newline, not a whole record), as a run
+    /// killed while writing leaves it: its line number and length in bytes.
+    /// It is not a run.
     pub torn: Option<(usize, u64)>,
+    /// The last run is a whole record without its final newline: it is a
+    /// run (in `runs`), and the newline must be added before appending.
+    pub unterminated: bool,
 }
 
 impl Results {
@@ -236,10 +242,11 @@ fn not_a_record(v: &Value) -> Option<&'static str> {
 
 /// Reads a results file. Every complete line must be a granrec run record:
 /// anything else (another program's file, a corrupt line anywhere) is an
-/// error naming the file and the line, and the file is not touched. Only
-/// an incomplete last line that begins like a record, after at least one
-/// complete run, is taken for a line torn by an interrupted run (`torn`).
-/// A file that does not exist is empty.
+/// error naming the file and the line, and the file is not touched. A last
+/// line without a newline that is a whole run record is a run
+/// (`unterminated`); only one that is not JSON but begins like a record,
+/// after at least one complete run, is taken for a line torn by an
+/// interrupted run (`torn`). A file that does not exist is empty.
 pub fn read_results(path: &Path) -> Result<Results> {
     let f = match std::fs::File::open(path) {
         Ok(f) => f,
@@ -270,7 +277,13 @@ fn read_results_from(mut f: std::fs::File, path: &Path) -> Result<Results> {
             break;
         }
         let complete = buf.last() == Some(&b'\n');
-        if !complete {
+        let text = std::str::from_utf8(if complete { &buf[..n - 1] } else { &buf });
+        let json = text
+            .map_err(|_| "not UTF-8".to_string())
+            .and_then(|t| serde_json::from_str::<Value>(t).map_err(|e| e.to_string()));
+        // A prefix of a JSON object is never JSON: a last line that parses
+        // was not torn, and is judged as any other line.
+        if !complete && json.is_err() {
             ensure!(
                 !out.runs.is_empty(),
                 "{name} is not a granrec results file: it holds no complete run, only an \
@@ -285,14 +298,10 @@ fn read_results_from(mut f: std::fs::File, path: &Path) -> Result<Results> {
             out.torn = Some((line, n as u64));
             break;
         }
-        let text = std::str::from_utf8(&buf[..n - 1]);
-        let parsed = text
-            .map_err(|_| "not UTF-8".to_string())
-            .and_then(|t| serde_json::from_str::<Value>(t).map_err(|e| e.to_string()))
-            .and_then(|v| match not_a_record(&v) {
-                None => Ok(v),
-                Some(why) => Err(why.to_string()),
-            });
+        let parsed = json.and_then(|v| match not_a_record(&v) {
+            None => Ok(v),
+            Some(why) => Err(why.to_string()),
+        });
         match parsed {
             Ok(value) => {
                 let key = value["key"].as_str().unwrap_or_default().to_string();
@@ -303,6 +312,7 @@ fn read_results_from(mut f: std::fs::File, path: &Path) -> Result<Results> {
                     value,
                 });
                 out.complete_len += n as u64;
+                out.unterminated = !complete;
             }
             Err(why) if out.runs.is_empty() => {
                 bail!(
@@ -330,6 +340,9 @@ pub struct SweepReport {
     pub canonical: bool,
     /// A torn last line that was cut off: its line number and length.
     pub cut: Option<(usize, u64)>,
+    /// The line number of a last run that had no final newline (kept; the
+    /// newline was added).
+    pub terminated: Option<usize>,
 }
 
 /// The results file, open for appending and locked against a second
@@ -387,13 +400,17 @@ pub fn run_sweep(
 ) -> Result<SweepReport> {
     // Check the file before creating or locking anything.
     read_results(out)?;
-    let file = open_locked(out)?;
+    let mut file = open_locked(out)?;
     let found = read_results_from(file.try_clone()?, out)?;
     let done = found.keys();
-    // Cut a torn last line before appending.
+    // Cut a torn last line before appending; end a last run that has no
+    // newline with one.
     if found.torn.is_some() {
         file.set_len(found.complete_len)
             .with_context(|| format!("cutting the incomplete last line of {}", out.display()))?;
+    }
+    if found.unterminated {
+        append(&mut file, b"\n", out)?;
     }
     let mine: std::collections::HashSet<&str> = jobs.iter().map(|j| j.key.as_str()).collect();
     let pending: Vec<&Job> = jobs
@@ -415,6 +432,9 @@ pub fn run_sweep(
             .count(),
         canonical: false,
         cut: found.torn,
+        terminated: found
+            .unterminated
+            .then(|| found.runs.last().map_or(0, |r| r.line)),
     };
     let bar = indicatif::ProgressBar::new(pending.len() as u64);
     if progress {

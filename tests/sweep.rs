@@ -387,6 +387,62 @@ fn merge_refuses_two_different_runs_under_one_key() {
     assert_eq!(std::fs::read(&b).unwrap(), before);
 }
 
+#[test]
+fn a_last_run_without_its_newline_is_kept_by_sweep_merge_and_figures() {
+    let d = dir("no-newline");
+    let full = d.join("full.jsonl");
+    small_sweep(&full, &["--theta-c", "0,40", "--seeds", "2"]);
+    let text = std::fs::read_to_string(&full).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines.len(), 4);
+    // The same file without its final newline (an editor, `head -c`).
+    let bare = d.join("bare.jsonl");
+    std::fs::write(&bare, text.strip_suffix('\n').unwrap()).unwrap();
+    // Figures count the last run: the same tables as from the whole file.
+    let figs = |res: &Path, out: &str| {
+        let o = d.join(out);
+        let (ok, err) = granrec(&[
+            "figures",
+            res.to_str().unwrap(),
+            "--out",
+            o.to_str().unwrap(),
+        ]);
+        assert!(ok, "{err}");
+        std::fs::read_to_string(o.join("fig06_rho_theta.csv")).unwrap()
+    };
+    assert_eq!(
+        figs(&bare, "figs-bare"),
+        figs(&full, "figs-full"),
+        "figures left out the last run"
+    );
+    // Merge keeps it and ends it with a newline.
+    let m = d.join("merged.jsonl");
+    let (ok, err) = granrec(&[
+        "merge",
+        "--out",
+        m.to_str().unwrap(),
+        bare.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    assert!(err.contains("4 runs") && !err.contains("left out"), "{err}");
+    assert_eq!(std::fs::read_to_string(&m).unwrap(), text);
+    // A resumed sweep neither cuts nor recomputes it, and it survives the
+    // canonical rewrite byte for byte (its wall time included).
+    let err = small_sweep(&bare, &["--theta-c", "0,40,80", "--seeds", "2"]);
+    assert!(!err.contains("cut"), "{err}");
+    assert!(
+        err.contains("4 already in") && err.contains("line 4) had no final newline"),
+        "{err}"
+    );
+    let after = std::fs::read_to_string(&bare).unwrap();
+    assert!(after.ends_with('\n'));
+    let after: Vec<&str> = after.lines().collect();
+    assert_eq!(after.len(), 6);
+    for l in &lines {
+        assert!(after.contains(l), "a run was lost or recomputed: {l}");
+    }
+}
+
 /// `granrec ARGS` in a process that may write files of at most `limit`
 /// bytes (RLIMIT_FSIZE, SIGXFSZ ignored): a write past it fails with EFBIG
 /// after writing what fits, as on a full disk. Returns (success, stderr).
