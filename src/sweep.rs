@@ -11,7 +11,8 @@
 //!   record, after complete runs, which a sweep killed while writing leaves;
 //!   the cut is reported. A last line that is a whole record without its
 //!   newline (an editor, `head -c`) is a run: kept, and the newline added.
-//! - One sweep at a time per file: a sweep holds an advisory lock on it. An
+//! - One writer at a time per file: a sweep, and a merge into an existing
+//!   file, hold an advisory lock on it; a second one is refused at once. An
 //!   append that fails midway (a full disk) is cut back and stops the sweep.
 //! - Canonical order: lines are appended in completion order while the sweep
 //!   runs; once every run of the sweep is present the whole file — every run
@@ -348,19 +349,28 @@ pub struct SweepReport {
 /// The results file, open for appending and locked against a second
 /// sweep on the same file (advisory lock; released when dropped).
 fn open_locked(out: &Path) -> Result<std::fs::File> {
+    lock(out, true)
+}
+
+/// `out` open for appending (created if `create`) under the advisory lock
+/// every writer of a results file takes: sweeps, and merges into an
+/// existing file. A file locked by another process is refused at once, not
+/// waited for. The lock is released when dropped. (Open for writing even
+/// to merge: on NFS an exclusive lock needs it.)
+fn lock(out: &Path, create: bool) -> Result<std::fs::File> {
     let name = out.display();
     ensure!(!out.is_dir(), "results file {name} is a directory");
     for _ in 0..10 {
         let f = std::fs::OpenOptions::new()
             .read(true)
             .append(true)
-            .create(true)
+            .create(create)
             .open(out)
             .with_context(|| format!("cannot write results {name}"))?;
         match f.try_lock() {
             Ok(()) => {}
             Err(std::fs::TryLockError::WouldBlock) => bail!(
-                "another granrec sweep is writing {name} (the file is locked); wait for it or use another --out"
+                "another granrec sweep or merge is writing {name} (the file is locked); wait for it to finish or use another --out"
             ),
             Err(std::fs::TryLockError::Error(e)) => {
                 return Err(e).with_context(|| format!("cannot lock results {name}"));
@@ -489,11 +499,25 @@ pub fn run_sweep(
         }
     }
     let now = read_results_from(file.try_clone()?, out)?;
+    // The canonical rewrite replaces the file this sweep holds locked, and
+    // only it: should `out` name another file now (moved away and replaced
+    // by a process that ignores the lock), renaming over it would drop that
+    // file's runs, and not renaming would lose this one's.
+    if !same_file(&file, out) {
+        let keep = PathBuf::from(format!("{}.sweep-{}", out.display(), std::process::id()));
+        write_canonical(&keep, now.runs, true)?;
+        bail!(
+            "{} was replaced by another process while this sweep wrote it: left as it is; this \
+             sweep's file, every run of it, is now {} (merge the two with granrec merge)",
+            out.display(),
+            keep.display()
+        );
+    }
     // Every run of the sweep present: rewrite the whole file, every run of
     // every sweep in it, in canonical order (still under the lock).
     let keys = now.keys();
     if jobs.iter().all(|j| keys.contains(j.key.as_str())) {
-        write_canonical(out, now.runs)?;
+        write_canonical(out, now.runs, false)?;
         report.canonical = true;
     }
     drop(file);
@@ -560,15 +584,22 @@ fn canonical_order(a: &Value, b: &Value) -> std::cmp::Ordering {
 }
 
 /// Writes every run, byte for byte, in canonical order, to a temporary
-/// file beside `out`, then renames it over `out`: `out` is never cut.
-fn write_canonical(out: &Path, mut runs: Vec<Run>) -> Result<()> {
+/// file beside `out`, then renames it over `out`: `out` is never cut. With
+/// `new`, `out` does not exist and a file that appears there meanwhile is
+/// left alone (an error).
+fn write_canonical(out: &Path, mut runs: Vec<Run>, new: bool) -> Result<()> {
     runs.sort_by(|a, b| canonical_order(&a.value, &b.value).then(a.line.cmp(&b.line)));
     let mut text = String::new();
     for r in &runs {
         text += &r.text;
         text.push('\n');
     }
-    crate::output::Sink::create(out)?.commit(text.as_bytes())
+    let sink = if new {
+        crate::output::Sink::create_new(out)?
+    } else {
+        crate::output::Sink::create(out)?
+    };
+    sink.commit(text.as_bytes())
 }
 
 /// A run without what legitimately differs between two computations of it
@@ -597,7 +628,10 @@ pub struct MergeReport {
 /// file in canonical order. The same key twice must be the same run (equal
 /// but for wall time, index and version): two different runs under one key
 /// are an error naming the key and both files. `out` must not exist unless
-/// it is one of the inputs (its runs are then part of the merge).
+/// it is one of the inputs (its runs are then part of the merge). An
+/// existing `out` is held under the sweeps' lock for the whole merge, and
+/// refused if a sweep (or another merge) holds it: the sweep would keep
+/// appending to the file the merge replaces, and its runs would be lost.
 pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeReport> {
     ensure!(!inputs.is_empty(), "merge: no input files");
     let out_is_input = inputs
@@ -608,6 +642,10 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeReport> {
         "merge: --out {} exists; choose a new file, or list it among the inputs to merge into it",
         out.display()
     );
+    let held = match out.exists() {
+        true => Some(lock(out, false)?),
+        false => None,
+    };
     let mut by_key: BTreeMap<String, (PathBuf, usize)> = BTreeMap::new();
     let mut all: Vec<Run> = Vec::new();
     let mut report = MergeReport::default();
@@ -641,7 +679,8 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeReport> {
         r.line = i;
     }
     report.runs = all.len();
-    write_canonical(out, all)?;
+    write_canonical(out, all, held.is_none())?;
+    drop(held);
     Ok(report)
 }
 

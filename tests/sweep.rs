@@ -388,6 +388,99 @@ fn merge_refuses_two_different_runs_under_one_key() {
 }
 
 #[test]
+fn a_locked_results_file_is_refused_by_merge_and_sweep_and_left_byte_identical() {
+    let d = dir("locked");
+    let p = d.join("res.jsonl");
+    let q = d.join("other.jsonl");
+    small_sweep(&p, &["--theta-c", "0,40", "--seeds", "2"]);
+    small_sweep(&q, &["--theta-c", "80", "--seeds", "2"]);
+    let before = std::fs::read(&p).unwrap();
+    let listing = names(&d);
+    // The lock a running sweep holds on its --out (the same advisory lock,
+    // taken here by the test instead).
+    let held = std::fs::OpenOptions::new().append(true).open(&p).unwrap();
+    held.lock().unwrap();
+    let (ps, qs) = (p.to_str().unwrap(), q.to_str().unwrap());
+    refused(&["merge", "--out", ps, ps, qs], "is locked");
+    assert_eq!(std::fs::read(&p).unwrap(), before, "merge changed the file");
+    assert_eq!(names(&d), listing, "merge wrote something");
+    let mut args: Vec<&str> = SMALL.to_vec();
+    args.extend(["--particles", "60", "--theta-c", "0,40,80", "--seeds", "2"]);
+    args.extend(["--out", ps]);
+    refused(&args, "is locked");
+    assert_eq!(
+        std::fs::read(&p).unwrap(),
+        before,
+        "the sweep changed the file"
+    );
+    assert_eq!(names(&d), listing, "the sweep wrote something");
+    // Released, the merge goes through and keeps every run of both.
+    drop(held);
+    let (ok, err) = granrec(&["merge", "--out", ps, ps, qs]);
+    assert!(ok, "{err}");
+    assert_eq!(content(&p).len(), 4 + 2);
+}
+
+#[test]
+fn a_sweep_whose_file_is_replaced_meanwhile_renames_over_nothing_and_keeps_its_runs() {
+    // A sweep slow enough (30 000-disk CA beds, one worker) for its file to
+    // be replaced while it runs, by a program that ignores the lock.
+    let d = dir("replaced");
+    let p = d.join("res.jsonl");
+    let other = d.join("other.jsonl");
+    small_sweep(&other, &["--theta-c", "80", "--seeds", "2"]);
+    let theirs = std::fs::read(&other).unwrap();
+    let mut child = bin()
+        .args([
+            "sweep",
+            "--theta-c",
+            "0:90:10",
+            "--seeds",
+            "3",
+            "--particles",
+            "30000",
+            "-q",
+            "--jobs",
+            "1",
+            "--out",
+            p.to_str().unwrap(),
+        ])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let pid = child.id();
+    let t0 = std::time::Instant::now();
+    while std::fs::read_to_string(&p)
+        .map(|s| s.lines().count())
+        .unwrap_or(0)
+        < 2
+    {
+        assert!(t0.elapsed().as_secs() < 120, "no 2 lines in 2 minutes");
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+    std::fs::rename(&p, d.join("moved.jsonl")).unwrap();
+    std::fs::write(&p, &theirs).unwrap();
+    assert!(
+        child.try_wait().unwrap().is_none(),
+        "the sweep finished before its file was replaced"
+    );
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "{err}");
+    assert_eq!(
+        std::fs::read(&p).unwrap(),
+        theirs,
+        "the new file was replaced"
+    );
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(err.contains("was replaced by another process"), "{err}");
+    // Every run of the sweep, in the file the error names.
+    let keep = d.join(format!("res.jsonl.sweep-{pid}"));
+    assert!(err.contains(keep.to_str().unwrap()), "{err}");
+    assert_eq!(content(&keep).len(), 10 * 3);
+}
+
+#[test]
 fn a_last_run_without_its_newline_is_kept_by_sweep_merge_and_figures() {
     let d = dir("no-newline");
     let full = d.join("full.jsonl");
