@@ -7,9 +7,13 @@
 //!   an error naming the file and the line, and nothing is written.
 //! - Resuming: a sweep started again on the same file skips every run whose
 //!   key (a SHA-256 of its full scene) is already there. The one line that
-//!   may be cut is an incomplete last line (no newline) after complete runs,
-//!   which a sweep killed while writing leaves; the cut is reported.
-//! - One sweep at a time per file: a sweep holds an advisory lock on it.
+//!   may be cut is an incomplete last line (no newline) that is not a run
+//!   record, after complete runs, which a sweep killed while writing leaves;
+//!   the cut is reported. A last line that is a whole record without its
+//!   newline (an editor, `head -c`) is a run: kept, and the newline added.
+//! - One writer at a time per file: a sweep, and a merge into an existing
+//!   file, hold an advisory lock on it; a second one is refused at once. An
+//!   append that fails midway (a full disk) is cut back and stops the sweep.
 //! - Canonical order: lines are appended in completion order while the sweep
 //!   runs; once every run of the sweep is present the whole file — every run
 //!   of every sweep it holds, each line byte for byte — is rewritten sorted
@@ -24,7 +28,7 @@
 use crate::deposition;
 use crate::report;
 use crate::scene::{Method, Scene};
-use anyhow::{Context, Result, bail, ensure};
+use anyhow::{Context, Result, anyhow, bail, ensure};
 use rayon::prelude::*;
 use serde_json::Value;
 use sha2::{Digest, Sha256};
@@ -198,11 +202,15 @@ pub struct Run {
 pub struct Results {
     /// Every complete run, in file order.
     pub runs: Vec<Run>,
-    /// Byte length of the complete lines.
+    /// Byte length of the runs.
     pub complete_len: u64,
-    /// An incomplete last line (no newline), as a run killed while writing
-    /// leaves it: its line number and length in bytes. It is not a run.
+    /// An incomplete last line (no newline, not a whole record), as a run
+    /// killed while writing leaves it: its line number and length in bytes.
+    /// It is not a run.
     pub torn: Option<(usize, u64)>,
+    /// The last run is a whole record without its final newline: it is a
+    /// run (in `runs`), and the newline must be added before appending.
+    pub unterminated: bool,
 }
 
 impl Results {
@@ -235,10 +243,11 @@ fn not_a_record(v: &Value) -> Option<&'static str> {
 
 /// Reads a results file. Every complete line must be a granrec run record:
 /// anything else (another program's file, a corrupt line anywhere) is an
-/// error naming the file and the line, and the file is not touched. Only
-/// an incomplete last line that begins like a record, after at least one
-/// complete run, is taken for a line torn by an interrupted run (`torn`).
-/// A file that does not exist is empty.
+/// error naming the file and the line, and the file is not touched. A last
+/// line without a newline that is a whole run record is a run
+/// (`unterminated`); only one that is not JSON but begins like a record,
+/// after at least one complete run, is taken for a line torn by an
+/// interrupted run (`torn`). A file that does not exist is empty.
 pub fn read_results(path: &Path) -> Result<Results> {
     let f = match std::fs::File::open(path) {
         Ok(f) => f,
@@ -269,7 +278,13 @@ fn read_results_from(mut f: std::fs::File, path: &Path) -> Result<Results> {
             break;
         }
         let complete = buf.last() == Some(&b'\n');
-        if !complete {
+        let text = std::str::from_utf8(if complete { &buf[..n - 1] } else { &buf });
+        let json = text
+            .map_err(|_| "not UTF-8".to_string())
+            .and_then(|t| serde_json::from_str::<Value>(t).map_err(|e| e.to_string()));
+        // A prefix of a JSON object is never JSON: a last line that parses
+        // was not torn, and is judged as any other line.
+        if !complete && json.is_err() {
             ensure!(
                 !out.runs.is_empty(),
                 "{name} is not a granrec results file: it holds no complete run, only an \
@@ -284,14 +299,10 @@ fn read_results_from(mut f: std::fs::File, path: &Path) -> Result<Results> {
             out.torn = Some((line, n as u64));
             break;
         }
-        let text = std::str::from_utf8(&buf[..n - 1]);
-        let parsed = text
-            .map_err(|_| "not UTF-8".to_string())
-            .and_then(|t| serde_json::from_str::<Value>(t).map_err(|e| e.to_string()))
-            .and_then(|v| match not_a_record(&v) {
-                None => Ok(v),
-                Some(why) => Err(why.to_string()),
-            });
+        let parsed = json.and_then(|v| match not_a_record(&v) {
+            None => Ok(v),
+            Some(why) => Err(why.to_string()),
+        });
         match parsed {
             Ok(value) => {
                 let key = value["key"].as_str().unwrap_or_default().to_string();
@@ -302,6 +313,7 @@ fn read_results_from(mut f: std::fs::File, path: &Path) -> Result<Results> {
                     value,
                 });
                 out.complete_len += n as u64;
+                out.unterminated = !complete;
             }
             Err(why) if out.runs.is_empty() => {
                 bail!(
@@ -329,24 +341,36 @@ pub struct SweepReport {
     pub canonical: bool,
     /// A torn last line that was cut off: its line number and length.
     pub cut: Option<(usize, u64)>,
+    /// The line number of a last run that had no final newline (kept; the
+    /// newline was added).
+    pub terminated: Option<usize>,
 }
 
 /// The results file, open for appending and locked against a second
 /// sweep on the same file (advisory lock; released when dropped).
 fn open_locked(out: &Path) -> Result<std::fs::File> {
+    lock(out, true)
+}
+
+/// `out` open for appending (created if `create`) under the advisory lock
+/// every writer of a results file takes: sweeps, and merges into an
+/// existing file. A file locked by another process is refused at once, not
+/// waited for. The lock is released when dropped. (Open for writing even
+/// to merge: on NFS an exclusive lock needs it.)
+fn lock(out: &Path, create: bool) -> Result<std::fs::File> {
     let name = out.display();
     ensure!(!out.is_dir(), "results file {name} is a directory");
     for _ in 0..10 {
         let f = std::fs::OpenOptions::new()
             .read(true)
             .append(true)
-            .create(true)
+            .create(create)
             .open(out)
             .with_context(|| format!("cannot write results {name}"))?;
         match f.try_lock() {
             Ok(()) => {}
             Err(std::fs::TryLockError::WouldBlock) => bail!(
-                "another granrec sweep is writing {name} (the file is locked); wait for it or use another --out"
+                "another granrec sweep or merge is writing {name} (the file is locked); wait for it to finish or use another --out"
             ),
             Err(std::fs::TryLockError::Error(e)) => {
                 return Err(e).with_context(|| format!("cannot lock results {name}"));
@@ -386,13 +410,17 @@ pub fn run_sweep(
 ) -> Result<SweepReport> {
     // Check the file before creating or locking anything.
     read_results(out)?;
-    let file = open_locked(out)?;
+    let mut file = open_locked(out)?;
     let found = read_results_from(file.try_clone()?, out)?;
     let done = found.keys();
-    // Cut a torn last line before appending.
+    // Cut a torn last line before appending; end a last run that has no
+    // newline with one.
     if found.torn.is_some() {
         file.set_len(found.complete_len)
             .with_context(|| format!("cutting the incomplete last line of {}", out.display()))?;
+    }
+    if found.unterminated {
+        append(&mut file, b"\n", out)?;
     }
     let mine: std::collections::HashSet<&str> = jobs.iter().map(|j| j.key.as_str()).collect();
     let pending: Vec<&Job> = jobs
@@ -414,6 +442,9 @@ pub fn run_sweep(
             .count(),
         canonical: false,
         cut: found.torn,
+        terminated: found
+            .unterminated
+            .then(|| found.runs.last().map_or(0, |r| r.line)),
     };
     let bar = indicatif::ProgressBar::new(pending.len() as u64);
     if progress {
@@ -426,18 +457,27 @@ pub fn run_sweep(
     } else {
         bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
     }
-    let writer = Mutex::new(file);
-    let results: Vec<Result<()>> = pending
+    // The file, and the error of an append that failed: once there is one,
+    // no run starts or is written.
+    let writer = Mutex::new((file, None::<anyhow::Error>));
+    let poisoned = || anyhow!("a results writer failed");
+    let results: Vec<Result<bool>> = pending
         .par_iter()
         .map(|job| {
+            if writer.lock().map_err(|_| poisoned())?.1.is_some() {
+                return Ok(false);
+            }
             let run = deposition::run(&job.scene, &mut ())?;
             let line = record_line(job, &run)?;
-            let mut w = writer
-                .lock()
-                .map_err(|_| anyhow::anyhow!("a results writer failed"))?;
-            w.write_all(line.as_bytes())
-                .with_context(|| format!("appending to {}", out.display()))?;
-            w.flush()?;
+            let mut w = writer.lock().map_err(|_| poisoned())?;
+            let (f, failed) = &mut *w;
+            if failed.is_some() {
+                return Ok(false);
+            }
+            if let Err(e) = append(f, line.as_bytes(), out) {
+                *failed = Some(e);
+                return Ok(false);
+            }
             bar.inc(1);
             bar.set_message(format!(
                 "{} θc={} seed {}",
@@ -445,27 +485,69 @@ pub fn run_sweep(
                 job.scene.theta_c_deg,
                 job.scene.seed()
             ));
-            Ok(())
+            Ok(true)
         })
         .collect();
     bar.finish_and_clear();
-    let file = writer
-        .into_inner()
-        .map_err(|_| anyhow::anyhow!("a results writer failed"))?;
+    let (file, failed) = writer.into_inner().map_err(|_| poisoned())?;
+    if let Some(e) = failed {
+        return Err(e);
+    }
     for r in results {
-        r?;
-        report.ran += 1;
+        if r? {
+            report.ran += 1;
+        }
+    }
+    let now = read_results_from(file.try_clone()?, out)?;
+    // The canonical rewrite replaces the file this sweep holds locked, and
+    // only it: should `out` name another file now (moved away and replaced
+    // by a process that ignores the lock), renaming over it would drop that
+    // file's runs, and not renaming would lose this one's.
+    if !same_file(&file, out) {
+        let keep = PathBuf::from(format!("{}.sweep-{}", out.display(), std::process::id()));
+        write_canonical(&keep, now.runs, true)?;
+        bail!(
+            "{} was replaced by another process while this sweep wrote it: left as it is; this \
+             sweep's file, every run of it, is now {} (merge the two with granrec merge)",
+            out.display(),
+            keep.display()
+        );
     }
     // Every run of the sweep present: rewrite the whole file, every run of
     // every sweep in it, in canonical order (still under the lock).
-    let now = read_results_from(file.try_clone()?, out)?;
     let keys = now.keys();
     if jobs.iter().all(|j| keys.contains(j.key.as_str())) {
-        write_canonical(out, now.runs)?;
+        write_canonical(out, now.runs, false)?;
         report.canonical = true;
     }
     drop(file);
     Ok(report)
+}
+
+/// Appends `bytes` (whole lines) to the results file, or nothing: should the
+/// write fail midway (a full disk, a quota), the file is cut back to its
+/// length before it, so that no partial line is left for the next one to
+/// follow, and the error is returned.
+fn append(f: &mut std::fs::File, bytes: &[u8], out: &Path) -> Result<()> {
+    let name = out.display();
+    let before = f
+        .metadata()
+        .with_context(|| format!("appending to {name}"))?
+        .len();
+    let Err(e) = f.write_all(bytes) else {
+        return Ok(());
+    };
+    // Part of the line may be written: cut it, whatever the error.
+    Err(match f.set_len(before) {
+        Ok(()) => anyhow!(e).context(format!(
+            "appending to {name}; the sweep stopped, the partial line was removed and every run \
+             before it is kept"
+        )),
+        Err(c) => anyhow!(e).context(format!(
+            "appending to {name}, and cutting the partial line it left failed too ({c}): the \
+             last line of {name} is incomplete"
+        )),
+    })
 }
 
 /// The JSON line of a finished run: its record plus the sweep's bookkeeping.
@@ -502,15 +584,22 @@ fn canonical_order(a: &Value, b: &Value) -> std::cmp::Ordering {
 }
 
 /// Writes every run, byte for byte, in canonical order, to a temporary
-/// file beside `out`, then renames it over `out`: `out` is never cut.
-fn write_canonical(out: &Path, mut runs: Vec<Run>) -> Result<()> {
+/// file beside `out`, then renames it over `out`: `out` is never cut. With
+/// `new`, `out` does not exist and a file that appears there meanwhile is
+/// left alone (an error).
+fn write_canonical(out: &Path, mut runs: Vec<Run>, new: bool) -> Result<()> {
     runs.sort_by(|a, b| canonical_order(&a.value, &b.value).then(a.line.cmp(&b.line)));
     let mut text = String::new();
     for r in &runs {
         text += &r.text;
         text.push('\n');
     }
-    crate::output::Sink::create(out)?.commit(text.as_bytes())
+    let sink = if new {
+        crate::output::Sink::create_new(out)?
+    } else {
+        crate::output::Sink::create(out)?
+    };
+    sink.commit(text.as_bytes())
 }
 
 /// A run without what legitimately differs between two computations of it
@@ -539,7 +628,10 @@ pub struct MergeReport {
 /// file in canonical order. The same key twice must be the same run (equal
 /// but for wall time, index and version): two different runs under one key
 /// are an error naming the key and both files. `out` must not exist unless
-/// it is one of the inputs (its runs are then part of the merge).
+/// it is one of the inputs (its runs are then part of the merge). An
+/// existing `out` is held under the sweeps' lock for the whole merge, and
+/// refused if a sweep (or another merge) holds it: the sweep would keep
+/// appending to the file the merge replaces, and its runs would be lost.
 pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeReport> {
     ensure!(!inputs.is_empty(), "merge: no input files");
     let out_is_input = inputs
@@ -550,6 +642,10 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeReport> {
         "merge: --out {} exists; choose a new file, or list it among the inputs to merge into it",
         out.display()
     );
+    let held = match out.exists() {
+        true => Some(lock(out, false)?),
+        false => None,
+    };
     let mut by_key: BTreeMap<String, (PathBuf, usize)> = BTreeMap::new();
     let mut all: Vec<Run> = Vec::new();
     let mut report = MergeReport::default();
@@ -583,7 +679,8 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeReport> {
         r.line = i;
     }
     report.runs = all.len();
-    write_canonical(out, all)?;
+    write_canonical(out, all, held.is_none())?;
+    drop(held);
     Ok(report)
 }
 

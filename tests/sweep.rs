@@ -388,6 +388,227 @@ fn merge_refuses_two_different_runs_under_one_key() {
 }
 
 #[test]
+fn a_locked_results_file_is_refused_by_merge_and_sweep_and_left_byte_identical() {
+    let d = dir("locked");
+    let p = d.join("res.jsonl");
+    let q = d.join("other.jsonl");
+    small_sweep(&p, &["--theta-c", "0,40", "--seeds", "2"]);
+    small_sweep(&q, &["--theta-c", "80", "--seeds", "2"]);
+    let before = std::fs::read(&p).unwrap();
+    let listing = names(&d);
+    // The lock a running sweep holds on its --out (the same advisory lock,
+    // taken here by the test instead).
+    let held = std::fs::OpenOptions::new().append(true).open(&p).unwrap();
+    held.lock().unwrap();
+    let (ps, qs) = (p.to_str().unwrap(), q.to_str().unwrap());
+    refused(&["merge", "--out", ps, ps, qs], "is locked");
+    assert_eq!(std::fs::read(&p).unwrap(), before, "merge changed the file");
+    assert_eq!(names(&d), listing, "merge wrote something");
+    let mut args: Vec<&str> = SMALL.to_vec();
+    args.extend(["--particles", "60", "--theta-c", "0,40,80", "--seeds", "2"]);
+    args.extend(["--out", ps]);
+    refused(&args, "is locked");
+    assert_eq!(
+        std::fs::read(&p).unwrap(),
+        before,
+        "the sweep changed the file"
+    );
+    assert_eq!(names(&d), listing, "the sweep wrote something");
+    // Released, the merge goes through and keeps every run of both.
+    drop(held);
+    let (ok, err) = granrec(&["merge", "--out", ps, ps, qs]);
+    assert!(ok, "{err}");
+    assert_eq!(content(&p).len(), 4 + 2);
+}
+
+#[test]
+fn a_sweep_whose_file_is_replaced_meanwhile_renames_over_nothing_and_keeps_its_runs() {
+    // A sweep slow enough (30 000-disk CA beds, one worker) for its file to
+    // be replaced while it runs, by a program that ignores the lock.
+    let d = dir("replaced");
+    let p = d.join("res.jsonl");
+    let other = d.join("other.jsonl");
+    small_sweep(&other, &["--theta-c", "80", "--seeds", "2"]);
+    let theirs = std::fs::read(&other).unwrap();
+    let mut child = bin()
+        .args([
+            "sweep",
+            "--theta-c",
+            "0:90:10",
+            "--seeds",
+            "3",
+            "--particles",
+            "30000",
+            "-q",
+            "--jobs",
+            "1",
+            "--out",
+            p.to_str().unwrap(),
+        ])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let pid = child.id();
+    let t0 = std::time::Instant::now();
+    while std::fs::read_to_string(&p)
+        .map(|s| s.lines().count())
+        .unwrap_or(0)
+        < 2
+    {
+        assert!(t0.elapsed().as_secs() < 120, "no 2 lines in 2 minutes");
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+    std::fs::rename(&p, d.join("moved.jsonl")).unwrap();
+    std::fs::write(&p, &theirs).unwrap();
+    assert!(
+        child.try_wait().unwrap().is_none(),
+        "the sweep finished before its file was replaced"
+    );
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "{err}");
+    assert_eq!(
+        std::fs::read(&p).unwrap(),
+        theirs,
+        "the new file was replaced"
+    );
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(err.contains("was replaced by another process"), "{err}");
+    // Every run of the sweep, in the file the error names.
+    let keep = d.join(format!("res.jsonl.sweep-{pid}"));
+    assert!(err.contains(keep.to_str().unwrap()), "{err}");
+    assert_eq!(content(&keep).len(), 10 * 3);
+}
+
+#[test]
+fn a_last_run_without_its_newline_is_kept_by_sweep_merge_and_figures() {
+    let d = dir("no-newline");
+    let full = d.join("full.jsonl");
+    small_sweep(&full, &["--theta-c", "0,40", "--seeds", "2"]);
+    let text = std::fs::read_to_string(&full).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines.len(), 4);
+    // The same file without its final newline (an editor, `head -c`).
+    let bare = d.join("bare.jsonl");
+    std::fs::write(&bare, text.strip_suffix('\n').unwrap()).unwrap();
+    // Figures count the last run: the same tables as from the whole file.
+    let figs = |res: &Path, out: &str| {
+        let o = d.join(out);
+        let (ok, err) = granrec(&[
+            "figures",
+            res.to_str().unwrap(),
+            "--out",
+            o.to_str().unwrap(),
+        ]);
+        assert!(ok, "{err}");
+        std::fs::read_to_string(o.join("fig06_rho_theta.csv")).unwrap()
+    };
+    assert_eq!(
+        figs(&bare, "figs-bare"),
+        figs(&full, "figs-full"),
+        "figures left out the last run"
+    );
+    // Merge keeps it and ends it with a newline.
+    let m = d.join("merged.jsonl");
+    let (ok, err) = granrec(&[
+        "merge",
+        "--out",
+        m.to_str().unwrap(),
+        bare.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    assert!(err.contains("4 runs") && !err.contains("left out"), "{err}");
+    assert_eq!(std::fs::read_to_string(&m).unwrap(), text);
+    // A resumed sweep neither cuts nor recomputes it, and it survives the
+    // canonical rewrite byte for byte (its wall time included).
+    let err = small_sweep(&bare, &["--theta-c", "0,40,80", "--seeds", "2"]);
+    assert!(!err.contains("cut"), "{err}");
+    assert!(
+        err.contains("4 already in") && err.contains("line 4) had no final newline"),
+        "{err}"
+    );
+    let after = std::fs::read_to_string(&bare).unwrap();
+    assert!(after.ends_with('\n'));
+    let after: Vec<&str> = after.lines().collect();
+    assert_eq!(after.len(), 6);
+    for l in &lines {
+        assert!(after.contains(l), "a run was lost or recomputed: {l}");
+    }
+}
+
+/// `granrec ARGS` in a process that may write files of at most `limit`
+/// bytes (RLIMIT_FSIZE, SIGXFSZ ignored): a write past it fails with EFBIG
+/// after writing what fits, as on a full disk. Returns (success, stderr).
+#[cfg(unix)]
+fn granrec_with_file_size_limit(args: &[&str], limit: u64) -> (bool, String) {
+    use std::os::unix::process::CommandExt;
+    let mut cmd = bin();
+    cmd.args(args);
+    // SAFETY: only async-signal-safe calls between fork and exec.
+    unsafe {
+        cmd.pre_exec(move || {
+            let lim = libc::rlimit {
+                rlim_cur: limit as libc::rlim_t,
+                rlim_max: limit as libc::rlim_t,
+            };
+            if libc::setrlimit(libc::RLIMIT_FSIZE, &lim) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
+            Ok(())
+        });
+    }
+    let o = cmd.output().unwrap();
+    (
+        o.status.success(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+#[cfg(unix)]
+#[test]
+fn a_write_that_fails_midway_leaves_the_results_file_as_it_was() {
+    let d = dir("full-disk");
+    let p = d.join("res.jsonl");
+    let ps = p.to_str().unwrap();
+    small_sweep(&p, &["--theta-c", "0,40", "--seeds", "2"]);
+    let before = std::fs::read(&p).unwrap();
+    let listing = names(&d);
+    // Room for 100 more bytes: the next run's line (longer) is cut short.
+    let limit = before.len() as u64 + 100;
+    let mut args: Vec<&str> = SMALL.to_vec();
+    args.extend(["--particles", "60", "--theta-c", "0,40,80", "--seeds", "2"]);
+    args.extend(["--out", ps]);
+    let (ok, err) = granrec_with_file_size_limit(&args, limit);
+    assert!(!ok, "the sweep succeeded past the limit: {err}");
+    assert_eq!(
+        std::fs::read(&p).unwrap().len(),
+        before.len(),
+        "the failed append left bytes behind"
+    );
+    assert_eq!(std::fs::read(&p).unwrap(), before);
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(err.contains("the partial line was removed"), "{err}");
+    assert_eq!(names(&d), listing);
+    // The file resumes as if nothing happened.
+    let err = small_sweep(&p, &["--theta-c", "0,40,80", "--seeds", "2"]);
+    assert!(
+        err.contains("4 already in") && !err.contains("cut"),
+        "{err}"
+    );
+    assert_eq!(content(&p).len(), 6);
+    // The atomic rewrite of a merge that cannot write its temporary file
+    // fails before its rename: the file it would replace is untouched.
+    let before = std::fs::read(&p).unwrap();
+    let listing = names(&d);
+    let (ok, err) = granrec_with_file_size_limit(&["merge", "--out", ps, ps], 100);
+    assert!(!ok, "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert_eq!(std::fs::read(&p).unwrap(), before);
+    assert_eq!(names(&d), listing, "a temporary file was left");
+}
+
+#[test]
 fn figures_refuse_to_average_runs_of_different_sizes() {
     let d = dir("mixed");
     let p = d.join("res.jsonl");
