@@ -5,6 +5,8 @@
 //!
 //! `cargo run --release --example cd_solvers -- docs/bench/solvers`
 //! (about 25 CPU-minutes: the 1000-disk Gauss–Seidel runs dominate).
+//! `--scaling` instead grows the bed at θc = 90° (Newton 250…4000 disks,
+//! Gauss–Seidel 250 and 500; seed 1, 32 d) into `OUT-scaling.md/.csv`.
 //! `--quick` runs tiny beds only.
 use anyhow::Result;
 use granrec::bench::timed;
@@ -27,7 +29,23 @@ fn main() -> Result<()> {
         .find(|a| !a.starts_with("--"))
         .cloned()
         .unwrap_or_else(|| "solvers".into());
-    let groups: Vec<Group> = if quick {
+    let scaling = args.iter().any(|a| a == "--scaling");
+    let out = if scaling {
+        format!("{out}-scaling")
+    } else {
+        out
+    };
+    let groups: Vec<Group> = if scaling {
+        [250, 500, 1000, 2000, 4000]
+            .into_iter()
+            .map(|particles| Group {
+                particles,
+                width_d: 32.0,
+                theta_c: 90.0,
+                seeds: 1..2,
+            })
+            .collect()
+    } else if quick {
         vec![Group {
             particles: 20,
             width_d: 8.0,
@@ -75,6 +93,7 @@ fn main() -> Result<()> {
         "rho",
         "rho_ca",
     ])?;
+    let mut per_step = Vec::new();
     for g in &groups {
         for seed in g.seeds.clone() {
             let mut s = Scene::default();
@@ -86,6 +105,11 @@ fn main() -> Result<()> {
             let ca = granrec::deposition::run(&s, &mut ())?;
             s.method = Method::Cd;
             for solver in [SolverKind::Nlgs, SolverKind::Newton] {
+                // Gauss–Seidel's growing beds cost minutes each: its 1000-disk
+                // runs are in the main table.
+                if scaling && solver == SolverKind::Nlgs && g.particles > 500 {
+                    continue;
+                }
                 s.cd.solver = solver;
                 let (out, cpu) = timed(|| granrec::deposition::run(&s, &mut ()));
                 let out = out?;
@@ -94,7 +118,9 @@ fn main() -> Result<()> {
                     SolverKind::Nlgs => "nlgs",
                     SolverKind::Newton => "newton",
                 };
+                // Per step that needed a solve (not quiescent).
                 let per = |x: u64| x as f64 / (c.steps - c.quiescent_steps).max(1) as f64;
+                per_step.push((g.particles, name, 1e3 * cpu / c.steps.max(1) as f64));
                 writeln!(
                     md,
                     "| {} | {} | {} | {seed} | {name} | {cpu:.2} | {} | {:.0} % | {:.2} | {:.2} | {} | {} | {} | {:.1e} | {:.1e} | {:.1e} | {:.4} | {:.4} |",
@@ -140,6 +166,12 @@ fn main() -> Result<()> {
                     g.particles, g.theta_c
                 );
             }
+        }
+    }
+    if scaling {
+        md.push_str("\nCPU per time step (ms), all steps counted:\n\n| disks | solver | CPU per step (ms) |\n|---|---|---|\n");
+        for (n, name, ms) in &per_step {
+            writeln!(md, "| {n} | {name} | {ms:.3} |")?;
         }
     }
     std::fs::write(format!("{out}.md"), md)?;
