@@ -1,6 +1,6 @@
-//! The exact step solver: an active-set method on the whole Moreau–Jean step
-//! problem, with a sparse Cholesky factorization of the regularised Delassus
-//! matrix (faer).
+//! The exact step solver (`cd.solver = "newton"`, experimental): an
+//! active-set method on the whole Moreau–Jean step problem, with a sparse
+//! Cholesky factorization of the regularised Delassus matrix (faer).
 //!
 //! **The problem** is the one Gauss–Seidel solves (`docs/physics.md`): body
 //! velocities `q = qf + M⁻¹ Hᵀ R` and, per contact, the laws between its
@@ -9,43 +9,46 @@
 //! rolling cone `|M| ≤ μr r Rn`. In 2D every law is polyhedral, so for a
 //! *status* of every row the laws are linear: `Off` (no impulse: an open
 //! contact, or a friction row a contact does not have in this step), `Eq`
-//! (the row's velocity meets its target: `un = un*`, `ut = 0`, `ωr = 0`) or
-//! `Bound(s)` (the impulse sits at `s` times its bound: rolling or sliding).
+//! (the row's velocity meets its target: `un = un*`, `ut = 0`, `ωr = 0`),
+//! `Bound(c)` (the impulse is `c Rn`, `c = ±μ`: rolling or sliding at the
+//! bound) or `Pending` (the friction rows of a contact closing across a gap,
+//! until it carries a normal impulse).
 //!
-//! **Three nested fixed points, each exact at its limit:**
-//! 1. *Bounds.* The rolling and sliding bounds `μ Rn` make the law
-//!    non-associated (the bound moves with the unknown `Rn`) and the step
-//!    matrix non-symmetric. With the bounds `b = μ Rn` frozen at the current
-//!    iterate the laws are those of a box-constrained convex quadratic
-//!    programme; after it is solved, `b` is updated from its `Rn` (the outer
-//!    fixed point on the bound of Acary, Cadoux, Lemaréchal & Malick, ZAMM
-//!    91, 2011). Frozen bounds keep every linear system symmetric.
-//! 2. *Proximal point.* Without sliding the packing is hyperstatic: `W = H
-//!    M⁻¹ Hᵀ` is singular (self-stresses move no body). The QP gets the term
-//!    `ε/2 |R − R_prox|²`, so the matrix factorized is `W_EE + εI`, positive
-//!    definite; moving `R_prox` to the solution and solving again converges to
-//!    the exact solution nearest the warm start along the self-stresses. It
-//!    also makes the subproblem strictly convex, so it has one solution.
-//! 3. *Active set.* Each QP is solved by a primal active-set method: from an
-//!    admissible point, the equality-constrained minimiser on the `Eq` rows
-//!    (one Cholesky solve), a step along it up to the first bound it meets
-//!    (the ratio test: the iterate stays admissible and the objective
-//!    decreases, so it cannot cycle), that row joins the bound; at the
-//!    minimiser, every bound row whose multiplier has the wrong sign (a
-//!    contact that would interpenetrate, a rolling row whose velocity runs
-//!    along its torque) is released. It terminates when no row is blocked
-//!    and none is to be released.
+//! **The linear system** of given statuses: eliminating the velocities
+//! leaves `W R = u* − H qf` on the `Eq` rows, `W = H M⁻¹ Hᵀ`. Without sliding
+//! a packing is hyperstatic and `W` is singular (self-stresses move no body),
+//! so the matrix factorized is `S = W_EE + εI`, positive definite. Bound rows
+//! make the system non-symmetric (their impulse follows their contact's
+//! `Rn`); that part has the rank of the number of bound rows and is applied
+//! by the Sherman–Morrison–Woodbury formula around the Cholesky factor of
+//! `S`. Rows not `Eq` stay in the pattern as identity rows, so the symbolic
+//! analysis (AMD ordering, elimination tree) depends on the contact list only
+//! and is reused while it is unchanged; the numeric factorization is redone
+//! when a status changes.
 //!
-//! A step is solved when all three have settled and the exact law residual
-//! ([`Solver::law_residual`], the change a local solve would still make) is
-//! at most `CdParams::law_tolerance`. The pattern of the factorized matrix
-//! keeps three rows per contact (rows not `Eq` are identity rows), so the
-//! symbolic analysis (AMD ordering, elimination tree) depends on the contact
-//! list only and is reused while it is unchanged; the numeric factorization
-//! is redone when the `Eq` set changes. A step not solved within
-//! `CdParams::newton_max_iterations` linear solves, or whose factorization
-//! fails, falls back to nonlinear Gauss–Seidel from the warm start; every
-//! fallback is counted.
+//! **The iteration**, each loop exact at its limit:
+//! - *proximal point*: the subproblem carries `ε (R − R_prox)`; when it is
+//!   solved, `R_prox` moves to its solution and it is solved again, which
+//!   converges to the exact solution nearest the warm start along the
+//!   self-stresses;
+//! - *primal active set*: from an admissible iterate, the step to the
+//!   equality solution of the current statuses is taken only up to the first
+//!   law it would break (a normal impulse reaching zero, a friction impulse
+//!   reaching `μ Rn`: the ratio test), and that row joins its bound; at the
+//!   equality solution every row whose multiplier has the wrong sign is
+//!   released (a contact that would interpenetrate closes, its normal row
+//!   first; a friction row at its bound whose velocity runs along its
+//!   impulse becomes an equation); pending rows of loaded contacts become
+//!   equations.
+//!
+//! A step is solved when no status changes, the proximal term has vanished
+//! and the exact law residual ([`Solver::law_residual`], the change a local
+//! solve would still make) is at most `CdParams::law_tolerance`. With bound
+//! rows the laws are not associated and the active set can cycle; the caller
+//! (`Solver::step`) then lets Gauss–Seidel sweeps correct the statuses and
+//! tries again, and falls back to a full Gauss–Seidel solve, counted.
+//! Before any of this, a step whose warm start already satisfies every law
+//! is accepted as it is (exact quiescence).
 
 use super::{Contact, Solver, law::Law};
 use crate::bed::Other;
