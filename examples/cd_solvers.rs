@@ -1,14 +1,18 @@
 //! The two CD step solvers side by side, run by run, on the same scenes:
 //! nonlinear Gauss–Seidel (`cd.solver = "nlgs"`, the default) and the
-//! experimental Newton solver (`"newton"`). Writes a Markdown table and a
-//! CSV (thread CPU time of each run; every run sequential on one thread).
+//! experimental Newton solver (`"newton"`). Writes `OUT.csv` (one row per
+//! run, appended as each run ends) and `OUT.md` (the table, rendered from
+//! the CSV). Thread CPU time; every run sequential on one thread.
 //!
 //! `cargo run --release --example cd_solvers -- docs/bench/solvers`
-//! (about 25 CPU-minutes: the 1000-disk Gauss–Seidel runs dominate).
-//! `--scaling` instead grows the bed at θc = 90° (Newton 250…4000 disks,
-//! Gauss–Seidel 250 and 500; seed 1, 32 d) into `OUT-scaling.md/.csv`.
-//! `--quick` runs tiny beds only.
-use anyhow::Result;
+//! (about an hour: Gauss–Seidel's 1000-disk runs take 6–10 minutes each,
+//! Newton's 150-disk runs at finite θc, where it falls back, 2–4 minutes).
+//! Rows already in `OUT.csv` are kept and not run again, so an interrupted
+//! run resumes. `--scaling` instead grows the bed at θc = 90° (Newton
+//! 250…4000 disks, Gauss–Seidel 250 and 500; seed 1, 32 d) into
+//! `OUT-scaling.*`. `--quick` runs one tiny bed. `--render` runs nothing and
+//! only writes `OUT.md` from the rows in `OUT.csv`.
+use anyhow::{Context, Result};
 use granrec::bench::timed;
 use granrec::cd::SolverKind;
 use granrec::scene::{Method, Scene};
@@ -21,131 +25,116 @@ struct Group {
     seeds: std::ops::Range<u64>,
 }
 
+const HEADER: [&str; 18] = [
+    "particles",
+    "width_d",
+    "theta_c",
+    "seed",
+    "solver",
+    "cpu_s",
+    "steps",
+    "quiescent_steps",
+    "newton_iterations",
+    "factorizations",
+    "fallbacks",
+    "wait_cap_hits",
+    "unconverged_steps",
+    "max_law_residual",
+    "force_imbalance",
+    "max_overlap_d",
+    "rho",
+    "rho_ca",
+];
+
 fn main() -> Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let quick = args.iter().any(|a| a == "--quick");
+    let scaling = args.iter().any(|a| a == "--scaling");
+    let render = args.iter().any(|a| a == "--render");
     let out = args
         .iter()
         .find(|a| !a.starts_with("--"))
         .cloned()
         .unwrap_or_else(|| "solvers".into());
-    let scaling = args.iter().any(|a| a == "--scaling");
     let out = if scaling {
         format!("{out}-scaling")
     } else {
         out
     };
+    let one = |particles, width_d, theta_c, seeds| Group {
+        particles,
+        width_d,
+        theta_c,
+        seeds,
+    };
     let groups: Vec<Group> = if scaling {
         [250, 500, 1000, 2000, 4000]
             .into_iter()
-            .map(|particles| Group {
-                particles,
-                width_d: 32.0,
-                theta_c: 90.0,
-                seeds: 1..2,
-            })
+            .map(|n| one(n, 32.0, 90.0, 1..2))
             .collect()
     } else if quick {
-        vec![Group {
-            particles: 20,
-            width_d: 8.0,
-            theta_c: 90.0,
-            seeds: 1..2,
-        }]
+        vec![one(20, 8.0, 90.0, 1..2)]
     } else {
-        let mut g = vec![Group {
-            particles: 1000,
-            width_d: 32.0,
-            theta_c: 90.0,
-            seeds: 1..4,
-        }];
+        let mut g = vec![one(1000, 32.0, 90.0, 1..4)];
         for theta_c in [10.0, 40.0, 70.0, 90.0] {
-            g.push(Group {
-                particles: 150,
-                width_d: 16.0,
-                theta_c,
-                seeds: 1..5,
-            });
+            g.push(one(150, 16.0, theta_c, 1..3));
         }
         g
     };
-    let mut md = String::from(
-        "| disks | width (d) | θc | seed | solver | CPU (s) | steps | quiescent | Newton it./step | factorizations/step | GS fallbacks | wait-cap hits | unconverged | max law residual (g·dt) | force imbalance (m g) | overlap (d) | ρ | ρ CA |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+    let csv_path = format!("{out}.csv");
+    let mut rows: Vec<Vec<String>> = Vec::new();
+    if std::path::Path::new(&csv_path).exists() {
+        let mut r = csv::Reader::from_path(&csv_path).with_context(|| csv_path.clone())?;
+        for rec in r.records() {
+            rows.push(rec?.iter().map(str::to_string).collect());
+        }
+    }
+    let done = |rows: &[Vec<String>], key: &[String]| rows.iter().any(|r| r[..5] == key[..5]);
+    let mut csv = csv::WriterBuilder::new().has_headers(false).from_writer(
+        std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(&csv_path)?,
     );
-    let mut csv = csv::Writer::from_path(format!("{out}.csv"))?;
-    csv.write_record([
-        "particles",
-        "width_d",
-        "theta_c",
-        "seed",
-        "solver",
-        "cpu_s",
-        "steps",
-        "quiescent_steps",
-        "newton_iterations",
-        "factorizations",
-        "fallbacks",
-        "wait_cap_hits",
-        "unconverged_steps",
-        "max_law_residual",
-        "force_imbalance",
-        "max_overlap_d",
-        "rho",
-        "rho_ca",
-    ])?;
-    let mut per_step = Vec::new();
+    if rows.is_empty() {
+        csv.write_record(HEADER)?;
+    }
     for g in &groups {
         for seed in g.seeds.clone() {
-            let mut s = Scene::default();
-            s.disks.count = g.particles as i64;
-            s.box_.width_d = g.width_d;
-            s.theta_c_deg = g.theta_c;
-            s.release.seed = seed as i64;
-            s.method = Method::Ca;
-            let ca = granrec::deposition::run(&s, &mut ())?;
-            s.method = Method::Cd;
             for solver in [SolverKind::Nlgs, SolverKind::Newton] {
-                // Gauss–Seidel's growing beds cost minutes each: its 1000-disk
-                // runs are in the main table.
-                if scaling && solver == SolverKind::Nlgs && g.particles > 500 {
-                    continue;
-                }
-                s.cd.solver = solver;
-                let (out, cpu) = timed(|| granrec::deposition::run(&s, &mut ()));
-                let out = out?;
-                let c = out.cd.as_ref().expect("a CD run has CD statistics");
                 let name = match solver {
                     SolverKind::Nlgs => "nlgs",
                     SolverKind::Newton => "newton",
                 };
-                // Per step that needed a solve (not quiescent).
-                let per = |x: u64| x as f64 / (c.steps - c.quiescent_steps).max(1) as f64;
-                per_step.push((g.particles, name, 1e3 * cpu / c.steps.max(1) as f64));
-                writeln!(
-                    md,
-                    "| {} | {} | {} | {seed} | {name} | {cpu:.2} | {} | {:.0} % | {:.2} | {:.2} | {} | {} | {} | {:.1e} | {:.1e} | {:.1e} | {:.4} | {:.4} |",
-                    g.particles,
-                    g.width_d,
-                    g.theta_c,
-                    c.steps,
-                    100.0 * c.quiescent_steps as f64 / c.steps.max(1) as f64,
-                    per(c.newton_iterations),
-                    per(c.factorizations),
-                    c.fallbacks,
-                    c.wait_cap_hits,
-                    c.unconverged_steps,
-                    c.max_law_residual,
-                    c.final_force_imbalance,
-                    c.final_max_overlap_d,
-                    out.metrics.rho.unwrap_or(f64::NAN),
-                    ca.metrics.rho.unwrap_or(f64::NAN),
-                )?;
-                csv.write_record([
+                let key = vec![
                     g.particles.to_string(),
                     g.width_d.to_string(),
                     g.theta_c.to_string(),
                     seed.to_string(),
                     name.to_string(),
+                ];
+                // Gauss–Seidel's large beds cost minutes each: its 1000-disk
+                // runs are in the main table.
+                if render
+                    || done(&rows, &key)
+                    || (scaling && solver == SolverKind::Nlgs && g.particles > 500)
+                {
+                    continue;
+                }
+                let mut s = Scene::default();
+                s.disks.count = g.particles as i64;
+                s.box_.width_d = g.width_d;
+                s.theta_c_deg = g.theta_c;
+                s.release.seed = seed as i64;
+                s.method = Method::Ca;
+                let ca = granrec::deposition::run(&s, &mut ())?;
+                s.method = Method::Cd;
+                s.cd.solver = solver;
+                let (run, cpu) = timed(|| granrec::deposition::run(&s, &mut ()));
+                let run = run?;
+                let c = run.cd.as_ref().expect("a CD run has CD statistics");
+                let mut row = key;
+                row.extend([
                     format!("{cpu:.3}"),
                     c.steps.to_string(),
                     c.quiescent_steps.to_string(),
@@ -157,23 +146,70 @@ fn main() -> Result<()> {
                     format!("{:e}", c.max_law_residual),
                     format!("{:e}", c.final_force_imbalance),
                     format!("{:e}", c.final_max_overlap_d),
-                    format!("{:.6}", out.metrics.rho.unwrap_or(f64::NAN)),
+                    format!("{:.6}", run.metrics.rho.unwrap_or(f64::NAN)),
                     format!("{:.6}", ca.metrics.rho.unwrap_or(f64::NAN)),
-                ])?;
+                ]);
+                csv.write_record(&row)?;
                 csv.flush()?;
                 eprintln!(
                     "{} disks θc {} seed {seed} {name}: {cpu:.1} s",
                     g.particles, g.theta_c
                 );
+                rows.push(row);
             }
         }
     }
+    std::fs::write(format!("{out}.md"), markdown(&rows, scaling)?)?;
+    Ok(())
+}
+
+/// The table of the CSV's rows, with the per-step columns derived.
+fn markdown(rows: &[Vec<String>], scaling: bool) -> Result<String> {
+    let mut md = String::from(
+        "| disks | width (d) | θc | seed | solver | CPU (s) | steps | quiescent | Newton it./step | factorizations/step | GS fallbacks | wait-cap hits | unconverged | max law residual (g·dt) | force imbalance (m g) | overlap (d) | ρ | ρ CA |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    let mut per_step = String::new();
+    for r in rows {
+        let num = |i: usize| -> Result<f64> {
+            r[i].parse::<f64>()
+                .with_context(|| format!("column {} of {r:?}", HEADER[i]))
+        };
+        let (steps, quiet) = (num(6)?, num(7)?);
+        // Per step that needed a solve (not quiescent).
+        let solved = (steps - quiet).max(1.0);
+        writeln!(
+            md,
+            "| {} | {} | {} | {} | {} | {:.2} | {} | {:.0} % | {:.2} | {:.2} | {} | {} | {} | {:.1e} | {:.1e} | {:.1e} | {:.4} | {:.4} |",
+            r[0],
+            r[1],
+            r[2],
+            r[3],
+            r[4],
+            num(5)?,
+            r[6],
+            100.0 * quiet / steps.max(1.0),
+            num(8)? / solved,
+            num(9)? / solved,
+            r[10],
+            r[11],
+            r[12],
+            num(13)?,
+            num(14)?,
+            num(15)?,
+            num(16)?,
+            num(17)?,
+        )?;
+        writeln!(
+            per_step,
+            "| {} | {} | {:.3} |",
+            r[0],
+            r[4],
+            1e3 * num(5)? / steps.max(1.0)
+        )?;
+    }
     if scaling {
         md.push_str("\nCPU per time step (ms), all steps counted:\n\n| disks | solver | CPU per step (ms) |\n|---|---|---|\n");
-        for (n, name, ms) in &per_step {
-            writeln!(md, "| {n} | {name} | {ms:.3} |")?;
-        }
+        md.push_str(&per_step);
     }
-    std::fs::write(format!("{out}.md"), md)?;
-    Ok(())
+    Ok(md)
 }
