@@ -511,49 +511,7 @@ impl Solver {
                 out.quiescent = true;
                 (0, 0.0, true)
             }
-            SolverKind::Newton => {
-                let step = self.step_index + 1;
-                let mut warm = Snapshot::default();
-                warm.take(0.0, &self.v, &self.omega, &self.contacts);
-                let mut converged = false;
-                for round in 0..=NEWTON_GS_ROUNDS {
-                    if round > 0 {
-                        // Globalisation: where the active set cycles (a
-                        // disk landing on one that rolls at its bound), a
-                        // few Gauss–Seidel sweeps, whose local solves are
-                        // exact per contact, correct the statuses; Newton
-                        // starts again from there.
-                        let (sw, _, _) = self.solve_capped(&bed.radius, NEWTON_GS_SWEEPS, obs);
-                        out.gs_rounds += 1;
-                        out.sweeps += sw;
-                        out.visits += self.visits;
-                        out.cg_solves += self.cg.0;
-                        out.cg_iterations += self.cg.1;
-                    }
-                    let rep = self.newton_solve(|it| obs.cd_newton_iteration(step, it));
-                    out.newton_iterations += rep.iterations;
-                    out.factorizations += rep.factorizations;
-                    out.symbolic |= rep.symbolic;
-                    if rep.converged {
-                        converged = true;
-                        break;
-                    }
-                    if rep.factorizations == 0 {
-                        break;
-                    }
-                }
-                if converged {
-                    self.visits = 0;
-                    self.cg = (0, 0);
-                    (0, 0.0, true)
-                } else {
-                    // Counted fallback: Gauss–Seidel with its CG steps from
-                    // the warm start.
-                    out.fallback = true;
-                    warm.restore(&mut self.v, &mut self.omega, &mut self.contacts);
-                    self.solve(&bed.radius, obs)
-                }
-            }
+            SolverKind::Newton => self.newton_step(&bed.radius, obs, &mut out),
         };
         let law_residual = self.law_residual() / (self.params.gravity * self.params.dt);
         self.integrate(bed);

@@ -50,9 +50,10 @@
 //! Before any of this, a step whose warm start already satisfies every law
 //! is accepted as it is (exact quiescence).
 
-use super::{Contact, Solver, law::Law};
+use super::{Contact, NEWTON_GS_ROUNDS, NEWTON_GS_SWEEPS, Snapshot, Solver, StepStats, law::Law};
 use crate::bed::Other;
 use crate::observer::ContactStatus;
+use crate::observer::Observer;
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
 use faer::sparse::linalg::cholesky::{
@@ -159,6 +160,60 @@ impl Solver {
     /// (the exact quiescence check: one residual pass, no iteration).
     pub(super) fn quiescent(&self) -> bool {
         self.law_residual() <= self.params.law_tolerance * self.params.gravity * self.params.dt
+    }
+
+    /// One step by the Newton solver: Newton, then up to
+    /// [`NEWTON_GS_ROUNDS`] rounds of Gauss–Seidel sweeps and Newton again,
+    /// then the counted fallback to a full Gauss–Seidel solve from the warm
+    /// start. Fills the Newton counters of `out`; returns what
+    /// [`Solver::solve`] returns for the solve that ended the step.
+    pub(super) fn newton_step<O: Observer>(
+        &mut self,
+        radius: &[f64],
+        obs: &mut O,
+        out: &mut StepStats,
+    ) -> (u32, f64, bool) {
+        let step = self.step_index + 1;
+        let mut warm = Snapshot::default();
+        warm.take(0.0, &self.v, &self.omega, &self.contacts);
+        let mut converged = false;
+        for round in 0..=NEWTON_GS_ROUNDS {
+            if round > 0 {
+                // Globalisation: where the active set cycles (a
+                // disk landing on one that rolls at its bound), a
+                // few Gauss–Seidel sweeps, whose local solves are
+                // exact per contact, correct the statuses; Newton
+                // starts again from there.
+                let (sw, _, _) = self.solve_capped(radius, NEWTON_GS_SWEEPS, obs);
+                out.gs_rounds += 1;
+                out.sweeps += sw;
+                out.visits += self.visits;
+                out.cg_solves += self.cg.0;
+                out.cg_iterations += self.cg.1;
+            }
+            let rep = self.newton_solve(|it| obs.cd_newton_iteration(step, it));
+            out.newton_iterations += rep.iterations;
+            out.factorizations += rep.factorizations;
+            out.symbolic |= rep.symbolic;
+            if rep.converged {
+                converged = true;
+                break;
+            }
+            if rep.factorizations == 0 {
+                break;
+            }
+        }
+        if converged {
+            self.visits = 0;
+            self.cg = (0, 0);
+            (0, 0.0, true)
+        } else {
+            // Counted fallback: Gauss–Seidel with its CG steps from
+            // the warm start.
+            out.fallback = true;
+            warm.restore(&mut self.v, &mut self.omega, &mut self.contacts);
+            self.solve(radius, obs)
+        }
     }
 
     /// Solves the step from the warm start: `vf`, `wf` hold the free
