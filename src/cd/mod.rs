@@ -282,8 +282,6 @@ pub struct StepStats {
     pub factorizations: u32,
     pub symbolic: bool,
     pub fallback: bool,
-    /// Gauss–Seidel rounds that corrected Newton's statuses in the step.
-    pub gs_rounds: u32,
 }
 
 /// Run-level statistics of contact dynamics.

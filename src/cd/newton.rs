@@ -185,7 +185,6 @@ impl Solver {
                 // exact per contact, correct the statuses; Newton
                 // starts again from there.
                 let (sw, _, _) = self.solve_capped(radius, NEWTON_GS_SWEEPS, obs);
-                out.gs_rounds += 1;
                 out.sweeps += sw;
                 out.visits += self.visits;
                 out.cg_solves += self.cg.0;
