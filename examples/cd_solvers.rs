@@ -5,11 +5,11 @@
 //! the CSV). Thread CPU time; every run sequential on one thread.
 //!
 //! `cargo run --release --example cd_solvers -- docs/bench/solvers`
-//! (about an hour: Gauss–Seidel's 1000-disk runs take 6–10 minutes each,
-//! Newton's 150-disk runs at finite θc, where it falls back, 2–4 minutes).
-//! Rows already in `OUT.csv` are kept and not run again, so an interrupted
-//! run resumes. `--scaling` instead grows the bed at θc = 90° (Newton
-//! 250…4000 disks, Gauss–Seidel 250 and 500; seed 1, 32 d) into
+//! (1000 disks at 40°, both solvers, seed 1; at 90° Newton only, seeds
+//! 1–4; 150 disks on 16 d at 10°–90°, seeds 1–4, both). Rows already in
+//! `OUT.csv` are kept and not run again, so an interrupted run resumes.
+//! `--scaling` instead grows the bed at θc = 90° (Newton 250, 500, 1000
+//! disks, Gauss–Seidel 250 and 500; seed 1, 32 d) into
 //! `OUT-scaling.*`. `--quick` runs one tiny bed. `--render` runs nothing and
 //! only writes `OUT.md` from the rows in `OUT.csv`.
 use anyhow::{Context, Result};
@@ -68,16 +68,19 @@ fn main() -> Result<()> {
         seeds,
     };
     let groups: Vec<Group> = if scaling {
-        [250, 500, 1000, 2000, 4000]
+        [250, 500, 1000]
             .into_iter()
             .map(|n| one(n, 32.0, 90.0, 1..2))
             .collect()
     } else if quick {
         vec![one(20, 8.0, 90.0, 1..2)]
     } else {
-        let mut g = vec![one(1000, 32.0, 90.0, 1..4)];
-        for theta_c in [10.0, 40.0, 70.0, 90.0] {
-            g.push(one(150, 16.0, theta_c, 1..3));
+        // The paper's size at 40° (both solvers) and at the 90° limit
+        // (Newton only: Gauss–Seidel's 1000-disk runs at 90° take 6–10
+        // minutes each), then the small beds over θc, four paired seeds.
+        let mut g = vec![one(1000, 32.0, 40.0, 1..2), one(1000, 32.0, 90.0, 1..5)];
+        for theta_c in [10.0, 30.0, 50.0, 70.0, 90.0] {
+            g.push(one(150, 16.0, theta_c, 1..5));
         }
         g
     };
@@ -117,7 +120,9 @@ fn main() -> Result<()> {
                 // runs are in the main table.
                 if render
                     || done(&rows, &key)
-                    || (scaling && solver == SolverKind::Nlgs && g.particles > 500)
+                    || (solver == SolverKind::Nlgs
+                        && g.particles > 500
+                        && (scaling || g.theta_c == 90.0))
                 {
                     continue;
                 }

@@ -1,8 +1,9 @@
 //! Diagnostics: the Newton iterations of a CD deposition with
-//! `cd.solver = "newton"` (16 d wide), step by step, for the steps that
-//! needed a solve; then the run's statistics.
+//! `cd.solver = "newton"` (16 d wide by default), step by step, for the steps that
+//! needed Gauss–Seidel sweeps (rounds or the fallback; every step that needed
+//! a solve with `TRACE_ALL=1`); then the run's statistics.
 //!
-//! `cargo run --release --example newton_trace -- [particles] [theta_c] [steps printed]`
+//! `cargo run --release --example newton_trace -- [particles] [theta_c] [steps printed] [newton_max_iterations] [seed] [width_d] [newton|nlgs]`
 use granrec::cd::{NewtonIteration, SolverKind};
 use granrec::observer::{CdStepView, Observer};
 use granrec::scene::{Method, Scene};
@@ -26,7 +27,10 @@ impl Observer for Trace {
         ));
     }
     fn cd_step(&mut self, v: &CdStepView) {
-        if !self.lines.is_empty() && self.printed < self.max_steps {
+        if !self.lines.is_empty()
+            && self.printed < self.max_steps
+            && (v.sweeps > 0 || std::env::var_os("TRACE_ALL").is_some())
+        {
             self.printed += 1;
             println!(
                 "step {}: law residual {:.3e} g·dt, {} Gauss–Seidel sweeps",
@@ -48,6 +52,18 @@ fn main() -> anyhow::Result<()> {
     s.disks.count = a.get(1).map_or(Ok(20), |x| x.parse())?;
     s.theta_c_deg = a.get(2).map_or(Ok(40.0), |x| x.parse())?;
     s.box_.width_d = 16.0;
+    if let Some(x) = a.get(4) {
+        s.cd.newton_max_iterations = x.parse()?;
+    }
+    if let Some(x) = a.get(5) {
+        s.release.seed = x.parse()?;
+    }
+    if let Some(x) = a.get(6) {
+        s.box_.width_d = x.parse()?;
+    }
+    if a.get(7).is_some_and(|x| x == "nlgs") {
+        s.cd.solver = SolverKind::Nlgs;
+    }
     s.validate()?;
     let mut t = Trace {
         lines: vec![],

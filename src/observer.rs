@@ -87,6 +87,9 @@ pub struct CdStepView<'a> {
     pub converged: bool,
     pub kinetic_energy: f64,
     pub max_speed: f64,
+    /// Potential energy the gap projection added after the positions moved
+    /// (Σ m g Δy, J; negative where it closed gaps downwards).
+    pub projection_lift: f64,
     pub bed: &'a Bed,
     pub velocities: &'a [DVec2],
     pub omegas: &'a [f64],

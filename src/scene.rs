@@ -169,7 +169,7 @@ pub struct CdSpec {
 
 const DEFAULT_LAW_TOLERANCE: f64 = 1e-7;
 const DEFAULT_REGULARIZATION: f64 = 1e-8;
-const DEFAULT_NEWTON_MAX_ITERATIONS: i64 = 15;
+const DEFAULT_NEWTON_MAX_ITERATIONS: i64 = 40;
 fn is_nlgs(s: &crate::cd::SolverKind) -> bool {
     *s == crate::cd::SolverKind::Nlgs
 }

@@ -85,6 +85,7 @@ struct Trace {
     vy: Vec<f64>,
     energy: Vec<f64>,
     push_work: Vec<f64>,
+    lift: Vec<f64>,
     power_bound: Vec<f64>,
     overlap: Vec<f64>,
     tol_v: f64,
@@ -105,6 +106,7 @@ impl Observer for Trace {
             .map(|i| self.m * self.g * v.bed.pos[i].y)
             .sum();
         self.energy.push(pe + v.kinetic_energy);
+        self.lift.push(v.projection_lift);
         // Power of the contact impulses on the step's final velocities,
         // Σ Rn·un + Rt·ut + M·ωr. For implicit Euler, ΔE = Σ R·U − ½|Δv|²_M
         // (minus what the velocity barrier removes): the energy can rise by
@@ -159,6 +161,7 @@ fn trace_for(s: &Scene, body: usize) -> Trace {
         vy: vec![],
         energy: vec![],
         push_work: vec![],
+        lift: vec![],
         power_bound: vec![],
         overlap: vec![],
         tol_v: s.cd.tolerance * s.cd.gravity * s.cd.dt,
@@ -210,7 +213,8 @@ fn settling_never_creates_energy() {
     // A CA packing relaxed by CD (θc = 30°): with zero restitution, rolling
     // friction and no sliding every contact law dissipates. Energy balance of
     // the scheme: between two steps the energy rises by at most the power of
-    // the contact impulses on the new velocities (plus rounding), and that
+    // the contact impulses on the new velocities plus the potential energy
+    // the gap projection adds (plus rounding), and that
     // power is small: only overlaps left by an unconverged step are pushed
     // apart (positive Rn·un), everything else dissipates.
     for seed in [5, 6] {
@@ -233,9 +237,10 @@ fn settling_never_creates_energy() {
         for k in 1..t.energy.len() {
             let rise = t.energy[k] - t.energy[k - 1];
             assert!(
-                rise <= t.push_work[k] + round,
-                "seed {seed} step {k}: energy rose by {rise:e} J, contact power {:e} J",
-                t.push_work[k]
+                rise <= t.push_work[k] + t.lift[k] + round,
+                "seed {seed} step {k}: energy rose by {rise:e} J, contact power {:e} J, projection {:e} J",
+                t.push_work[k],
+                t.lift[k]
             );
             // And the contact power is no more than the push-out of overlaps
             // and the tolerance-level residual of the laws.

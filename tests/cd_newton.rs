@@ -128,8 +128,8 @@ fn a_disk_on_a_slope_sticks_with_the_exact_impulses_and_then_costs_nothing() {
 #[test]
 fn a_cold_column_and_a_leaning_chain_stand_exactly_in_a_handful_of_iterations() {
     // θc = 90°: a 200-disk column on one fixed disk, and a 30-disk chain
-    // leaning at 20°, each one rigid body. Gauss–Seidel needs 57 188 sweeps
-    // for the column from cold and lets the chain topple (hard_cases.rs).
+    // leaning at 20°, each one rigid body. Gauss–Seidel alone lets the chain
+    // topple (hard_cases.rs).
     let s = scene(90.0);
     let col: Vec<(f64, f64)> = (1..=200).map(|k| (8.0, 3.0 + k as f64)).collect();
     let mut bed = common::bed_with(&s, &[(8.0, 3.0)], &col);

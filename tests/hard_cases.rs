@@ -231,7 +231,7 @@ fn assert_cd_zero_angle_growth(count: i64) {
     );
     assert!(g.finite, "NaN");
     assert!(
-        g.worst_overlap / g.d < 5e-2,
+        g.worst_overlap / g.d < 5e-3,
         "transient overlap {} d",
         g.worst_overlap / g.d
     );
@@ -242,7 +242,7 @@ fn assert_cd_zero_angle_growth(count: i64) {
         g.worst_rise_capped
     );
     assert!(
-        (g.unconverged as f64) < 0.2 * g.steps as f64,
+        (g.unconverged as f64) < 0.05 * g.steps as f64,
         "{} of {} steps at the cap",
         g.unconverged,
         g.steps
@@ -278,11 +278,13 @@ fn cd_at_zero_angle_grows_stably_and_jams_off_the_lattice() {
     // The hardest case for Gauss–Seidel: without rolling resistance and
     // without sliding, three mutually touching disks cannot turn (their
     // no-slip constraints frustrate every rotation), so each arrival in a
-    // pocket is a rigid, hyperstatic impact. Measured: ~10 % of the steps
-    // reach the sweep cap, transient overlaps up to ~2e-2 d and single
-    // capped-step energy rises up to ~5e-2 m g d, which the next steps take
-    // back; the end state is static, balanced and overlap-free. Pinned here
-    // are those bounds (docs/physics.md, "Hard cases"), not the ideal.
+    // pocket is a rigid, hyperstatic impact. Measured (200 disks): 21 of
+    // 4 965 steps reach the sweep cap, transient overlaps up to 2.2e-4 d,
+    // energy rises up to 2.2e-3 m g d, which the next steps take back; the
+    // end state is static, balanced and overlap-free. Pinned here are
+    // bounds with a margin over those (docs/physics.md, "Hard cases"). (Up
+    // to issue #11, while touching contacts had the target −g/dt, ~10 % of
+    // the steps reached the cap and overlaps reached 2e-2 d.)
     assert_cd_zero_angle_growth(200);
 }
 
@@ -297,14 +299,13 @@ fn a_two_hundred_disk_column_stands_when_rolling_is_rigid() {
     // θc = 90°: a vertical column of 200 touching disks on one fixed disk is
     // one rigid chain. It must neither tilt nor buckle, and its shortening
     // (overlaps the tolerance leaves) must stay small.
-    // Finding: from a cold start (no impulses to warm-start from) Gauss–Seidel
-    // needs about 1.4 n² sweeps to carry the weight down an n-contact chain
-    // (57 188 sweeps for n = 200 at relaxation 0.8; each sweep moves the
-    // correction one contact and pushes the lower disks down again), then 2
-    // sweeps a step. At the default cap of 1000 the column bounces by about
-    // a diameter; with the cap raised it stands. docs/physics.md, "Hard cases".
-    let mut s = cd_scene(90.0, SubstrateKind::Floor, 16.0);
-    s.cd.max_sweeps = 100_000;
+    // From a cold start (no impulses to warm-start from), at the default
+    // settings (CG steps on at this θc, cap 1000): measured, at most 251
+    // sweeps in a step and no step at the cap. (While touching contacts had
+    // the target −g/dt, each sweep pushed the lower disks' overlaps out
+    // again and the column needed the cap raised to 100 000 to stand.)
+    // docs/physics.md, "Hard cases".
+    let s = cd_scene(90.0, SubstrateKind::Floor, 16.0);
     let col: Vec<(f64, f64)> = (1..=200).map(|k| (8.0, 0.5 + k as f64)).collect();
     let mut bed = common::bed_with(&s, &[(8.0, 0.5)], &col);
     let before = bed.pos.clone();
@@ -322,6 +323,7 @@ fn a_two_hundred_disk_column_stands_when_rolling_is_rigid() {
     let (f, _) = solver.imbalance(&bed);
     assert!(f < 1e-2, "force imbalance {f} m g");
     assert!(stats.final_max_speed < s.release.rest_speed);
+    assert_eq!(stats.unconverged_steps, 0, "steps at the sweep cap");
 }
 
 /// A straight chain of `n` disks leaning at `lean_deg` from the vertical on

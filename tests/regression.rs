@@ -25,10 +25,10 @@ const HASHES: [(&str, &str); 2] = [
         "ca",
         "9db799e5df4986b06c618a41f724227737702836c23f428b03c90a73b0947e7f",
     ),
-    // 28 bodies, 363 CD steps.
+    // 28 bodies, 348 CD steps.
     (
         "cd",
-        "ac27abe4568c1fcce2f1744fb2b78f5aa873afa53457e3d6a223aa8c3d5d9a9d",
+        "e1ae8eed6f7ad1ee8257a47aca3c6b0ca7f58d1c34044cc27bb959a9324fd2ce",
     ),
 ];
 

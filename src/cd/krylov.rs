@@ -4,7 +4,7 @@
 //! together, matrix-free, for the impulse change that meets them all.
 //!
 //! Why: Gauss–Seidel needs ~n² sweeps to carry a correction along an
-//! n-contact chain (57 188 sweeps for a 200-disk column from cold); CG on
+//! n-contact chain; CG on
 //! the same symmetric positive semi-definite Delassus operator needs
 //! ~n iterations. The statuses still come from Gauss–Seidel. Of the CG step
 //! only the part up to the first bound it meets (a normal impulse reaching

@@ -124,6 +124,14 @@ pub struct CdParams {
     pub regularization: f64,
     /// Newton: status updates per step before the fallback to Gauss–Seidel.
     pub newton_max_iterations: u32,
+    /// Gap projection (`Solver::project`): a loaded contact's gap that the
+    /// step opened, or an overlap, above this (1e-9 d) is corrected, in at
+    /// most `projection_sweeps` (1000) sweeps. Positions converge as
+    /// slowly along a chain as velocities do: at 50 sweeps, loaded
+    /// contacts were left with gaps of up to 1e-3 d, whose closing targets
+    /// then over-determined the next step (docs/physics.md).
+    pub projection_tolerance: f64,
+    pub projection_sweeps: u32,
 }
 
 impl CdParams {
@@ -162,6 +170,8 @@ impl CdParams {
             law_tolerance: c.law_tolerance,
             regularization: c.regularization,
             newton_max_iterations: c.newton_max_iterations as u32,
+            projection_tolerance: 1e-9 * scene.diameter(),
+            projection_sweeps: 1000,
         }
     }
 }
@@ -178,7 +188,10 @@ struct Contact {
     rb: f64,
     r_roll: f64,
     w: Delassus,
+    /// Normal target `un*` of the step (`Solver::targets`).
     un_min: f64,
+    /// Restitution target from the impact velocity, −∞ without one.
+    bounce: f64,
     /// Whether the contact is closed: it carried a normal impulse in the
     /// last step, or touches (`CdParams::touching`).
     closed: bool,
@@ -282,6 +295,8 @@ pub struct StepStats {
     pub factorizations: u32,
     pub symbolic: bool,
     pub fallback: bool,
+    /// Largest position correction of the gap projection, in d.
+    pub projection: f64,
 }
 
 /// Run-level statistics of contact dynamics.
@@ -329,6 +344,9 @@ pub struct CdStats {
     pub symbolic_analyses: u64,
     #[serde(default)]
     pub fallbacks: u64,
+    /// Largest position correction of the gap projection in any step, in d.
+    #[serde(default)]
+    pub max_projection_d: f64,
     /// Releases made because the bed was not at rest after `max_wait_s`.
     #[serde(default)]
     pub wait_cap_hits: u64,
@@ -356,6 +374,7 @@ impl CdStats {
         self.factorizations += s.factorizations as u64;
         self.symbolic_analyses += s.symbolic as u64;
         self.fallbacks += s.fallback as u64;
+        self.max_projection_d = self.max_projection_d.max(s.projection);
     }
 
     /// Records the end state of `bed` as left by `solver`.
@@ -402,6 +421,12 @@ pub struct Solver {
     visits: u64,
     cg: (u32, u64),
     v_prev: Vec<DVec2>,
+    /// Per contact, how far `project` may pull it closed (m).
+    pull: Vec<f64>,
+    /// Per body, how far `project` has moved it (m); per contact, how far
+    /// its own corrections moved each of its two bodies.
+    moved: Vec<f64>,
+    own: Vec<[f64; 2]>,
     omega_prev: Vec<f64>,
     /// The best iterate of the current step (smallest residual so far).
     best: Snapshot,
@@ -437,6 +462,9 @@ impl Solver {
             visits: 0,
             cg: (0, 0),
             v_prev: Vec::new(),
+            pull: Vec::new(),
+            moved: Vec::new(),
+            own: Vec::new(),
             omega_prev: Vec::new(),
             best: Snapshot::default(),
             held: Vec::new(),
@@ -501,6 +529,7 @@ impl Solver {
         self.vf.clone_from(&self.v);
         self.wf.clone_from(&self.omega);
         self.warm_start();
+        self.targets();
         self.frictions();
         let mut out = StepStats::default();
         let (sweeps, residual, converged) = match self.params.solver {
@@ -512,7 +541,7 @@ impl Solver {
             SolverKind::Newton => self.newton_step(&bed.radius, obs, &mut out),
         };
         let law_residual = self.law_residual() / (self.params.gravity * self.params.dt);
-        self.integrate(bed);
+        let (projection, lift) = self.integrate(bed);
         self.store_impulses();
         self.step_index += 1;
         self.time += self.params.dt;
@@ -530,6 +559,7 @@ impl Solver {
             contacts: self.contacts.len(),
             kinetic_energy: ke,
             max_speed: vmax,
+            projection: projection / (2.0 * bed.max_radius),
             ..out
         };
         self.build_views(bed, obs.wants_cd_contacts());
@@ -542,6 +572,7 @@ impl Solver {
             converged,
             kinetic_energy: ke,
             max_speed: vmax,
+            projection_lift: lift,
             bed,
             velocities: &self.v,
             omegas: &self.omega,
@@ -580,6 +611,7 @@ impl Solver {
                     r_roll,
                     w: Delassus::new(self.inv_m[a], self.inv_i[a], ra, imb, iib, rb),
                     un_min: 0.0,
+                    bounce: f64::NEG_INFINITY,
                     closed: true,
                     frictional: true,
                     r: [0.0; 3],
@@ -623,24 +655,49 @@ impl Solver {
         push_impulse(&mut self.v, &mut self.omega, &self.inv_m, &self.inv_i, c, d);
     }
 
+    /// The normal targets `un*` of the step. Predictive Signorini for a
+    /// contact with a gap: the gap at the end of the step, `g + dt·un`, must
+    /// not be negative, so the gap closes exactly when the contact is loaded
+    /// (`un* = −g/dt`). A touching or overlapping contact (`g ≤
+    /// CdParams::touching`) has the velocity form `un ≥ 0` (`un* = 0`): the
+    /// targets of a resting network are then homogeneous, so resting is
+    /// always kinematically admissible and the step problem is never
+    /// over-determined by targets. Overlaps (an inexact step) and the gaps
+    /// that the tangent step opens under a rolling disk are removed after
+    /// the step by `project`, so loaded contacts start the next step
+    /// touching. (Not "closed contacts get `un* = 0`": a contact closed by
+    /// its last impulse but left with a gap would keep that gap for ever,
+    /// and a disk would rest on contacts it does not touch.) With
+    /// restitution, an approaching contact must separate at `−e·un` of its
+    /// impact velocity.
+    fn targets(&mut self) {
+        let dt = self.params.dt;
+        let touching = self.params.touching;
+        for c in &mut self.contacts {
+            let gap_target = if c.gap <= touching { 0.0 } else { -c.gap / dt };
+            c.un_min = gap_target.max(c.bounce);
+        }
+    }
+
+    /// Records, before the free velocities replace them, what needs the
+    /// velocity at the start of the step: touching contacts are closed, and
+    /// with restitution an approaching contact gets its bounce target from
+    /// the impact velocity (with the free velocity a disk resting on the
+    /// floor "impacts" at g·dt every step and, with e > 0, jitters at e·g·dt
+    /// for ever; granrec bench found it).
     fn prepare(&mut self) {
         let dt = self.params.dt;
         let e = self.params.law.restitution;
         for k in 0..self.contacts.len() {
             let c = self.contacts[k];
-            // Predictive Signorini: the gap at the end of the step, g + dt·un,
-            // must not be negative. For an open gap this lets it close exactly;
-            // for an overlap left by an unconverged step it pushes the pair
-            // apart within one step (at overlaps of 1e-5 d the energy this
-            // adds is below 1e-9 m g d).
-            let mut un_min = -c.gap / dt;
+            let mut bounce = f64::NEG_INFINITY;
             if e > 0.0 {
                 let un = self.local_velocity(&c)[0];
                 if un < 0.0 && c.gap + dt * un <= 0.0 {
-                    un_min = un_min.max(-e * un);
+                    bounce = -e * un;
                 }
             }
-            self.contacts[k].un_min = un_min;
+            self.contacts[k].bounce = bounce;
             self.contacts[k].closed = c.gap <= self.params.touching;
         }
     }
@@ -676,14 +733,19 @@ impl Solver {
                 }
             }
         }
-        for c in &mut self.contacts {
-            // A body alone on this contact (count 1) makes it frictional.
-            let alone_a = self.held[c.a as usize] <= 1;
+        for k in 0..self.contacts.len() {
+            let c = self.contacts[k];
+            // The contact's own count, if it is held itself: "alone" is "no
+            // other closed or closing contact". (Counting it whether held or
+            // not gave friction to a contact closing unpredicted on a disk
+            // that already sat on another: stick at both is over-determined.)
+            let own = u32::from(c.closed || c.gap + dt * self.local_velocity(&c)[0] < 0.0);
+            let alone_a = self.held[c.a as usize] <= own;
             let alone_b = match c.b {
-                Other::Body(j) => self.inv_m[j] > 0.0 && self.held[j] <= 1,
+                Other::Body(j) => self.inv_m[j] > 0.0 && self.held[j] <= own,
                 Other::Floor => false,
             };
-            c.frictional = c.closed || alone_a || alone_b;
+            self.contacts[k].frictional = c.closed || alone_a || alone_b;
         }
     }
 
@@ -963,13 +1025,120 @@ impl Solver {
         }
     }
 
-    fn integrate(&mut self, bed: &mut Bed) {
+    fn integrate(&mut self, bed: &mut Bed) -> (f64, f64) {
         let dt = self.params.dt;
         for i in bed.n_fixed..bed.len() {
             bed.pos[i] += self.v[i] * dt;
             self.phi[i] += self.omega[i] * dt;
         }
+        let moved = self.project(bed);
         bed.reindex();
+        moved
+    }
+
+    /// Gap projection, after the positions have moved: no contact ends
+    /// overlapped, and a loaded contact (`Rn > 0`, not open) ends touching
+    /// again if this step opened it. `x += dt·v` moves a disk along the
+    /// tangent of its path: one rolling over a support at speed v leaves a
+    /// gap of `(v dt)²/2d` however exact the step (4e-3 d at the barrier),
+    /// whose closing target would over-determine the next step (`targets`).
+    /// Each contact moves its two bodies along its current normal, in
+    /// proportion to their inverse masses, to the exact gap zero (a
+    /// nonlinear Gauss–Seidel on positions, `CdParams::projection_sweeps`
+    /// sweeps at most, until every gap is within `projection_tolerance`).
+    /// Only positions move, along normals: no velocity, impulse or rotation
+    /// changes, and a disk at rest on touching contacts is not touched.
+    /// Returns the largest correction, in m, and the potential energy it
+    /// added (J).
+    fn project(&mut self, bed: &mut Bed) -> (f64, f64) {
+        let tol = self.params.projection_tolerance;
+        let width = bed.width;
+        let mut largest = 0.0f64;
+        let mut lift = 0.0;
+        let g = self.params.gravity;
+        let dt = self.params.dt;
+        // How far each loaded contact may be pulled closed: the gap this
+        // step opened. That is the gap of the tangent step of its relative
+        // motion, `(vt dt)²/2L` about a disk of centre distance L (taken
+        // twice), the normal velocity an inexact solve left it (`un dt`,
+        // zero when the step is exact), and how far the pushes out of
+        // overlaps have moved its bodies in this projection. A gap that was
+        // there before the step is left to the next step's target, and a
+        // disk locked in place is not pulled: the projection cannot let it
+        // creep.
+        self.moved.clear();
+        self.moved.resize(bed.len(), 0.0);
+        self.own.clear();
+        self.own.resize(self.contacts.len(), [0.0; 2]);
+        self.pull.clear();
+        for c in &self.contacts {
+            let curvature = match c.b {
+                Other::Body(j) => {
+                    let vt = (self.v[c.a as usize] - self.v[j]).dot(c.t) * dt;
+                    vt * vt / (c.ra + c.rb)
+                }
+                Other::Floor => 0.0,
+            };
+            let opened = self.local_velocity(c)[0].max(0.0) * dt;
+            self.pull.push(curvature + opened);
+        }
+        for _ in 0..self.params.projection_sweeps {
+            let mut worst = 0.0f64;
+            for (k, c) in self.contacts.iter().enumerate() {
+                let a = c.a as usize;
+                let (pb, imb) = match c.b {
+                    Other::Body(j) => {
+                        let shift = ((c.key & 3) as f64 - 1.0) * width;
+                        (bed.pos[j] + DVec2::new(shift, 0.0), self.inv_m[j])
+                    }
+                    Other::Floor => (DVec2::new(bed.pos[a].x, 0.0), 0.0),
+                };
+                let d = bed.pos[a] - pb;
+                let dist = d.length();
+                let gap = dist - c.ra - c.rb;
+                // Loaded: its last local solve (or Newton row) kept it
+                // closed. Not `Rn > 0` alone: under-relaxed Gauss–Seidel
+                // leaves a separating contact a decaying Rn (0.2× a sweep)
+                // that would glue a falling disk to its support.
+                let loaded = c.r[0] > 0.0 && c.status != ContactStatus::Open;
+                let jb = match c.b {
+                    Other::Body(j) => j,
+                    Other::Floor => a,
+                };
+                // What others moved its bodies by.
+                let mut by_others = self.moved[a] - self.own[k][0];
+                if jb != a {
+                    by_others += self.moved[jb] - self.own[k][1];
+                }
+                let allowed = self.pull[k] + by_others;
+                if gap.abs() <= tol || (gap > 0.0 && !(loaded && gap <= allowed + tol)) {
+                    continue;
+                }
+                let ima = self.inv_m[a];
+                let n = d / dist;
+                let share = gap / (ima + imb);
+                // m·Δy = −n_y·share on a, +n_y·share on b: equal and opposite.
+                bed.pos[a] -= n * (share * ima);
+                let step_a = (share * ima).abs();
+                self.moved[a] += step_a;
+                self.own[k][0] += step_a;
+                if jb != a {
+                    bed.pos[jb] += n * (share * imb);
+                    let step_b = (share * imb).abs();
+                    self.moved[jb] += step_b;
+                    self.own[k][1] += step_b;
+                }
+                if imb == 0.0 {
+                    lift -= g * n.y * share;
+                }
+                worst = worst.max(gap.abs());
+            }
+            largest = largest.max(worst);
+            if worst <= tol {
+                break;
+            }
+        }
+        (largest, lift)
     }
 
     fn store_impulses(&mut self) {

@@ -124,6 +124,10 @@ pub(super) struct Newton {
     jac: Vec<[(usize, Jac); 2]>,
     /// Per contact: whether it has a tangential and a rolling row.
     fr: Vec<(bool, bool)>,
+    /// Per contact: its pending friction was activated in this solve, and
+    /// its friction was dropped for the step (see `release`).
+    activated: Vec<bool>,
+    dropped: Vec<bool>,
     /// Per body: velocity change per unit scaled impulse (translation, rotation).
     pm: Vec<[f64; 2]>,
     /// Contacts of each body (CSR).
@@ -154,6 +158,10 @@ const NONE: usize = usize::MAX;
 /// the wrong sign by more than this to release a row, far below the law
 /// tolerance, so rounding cannot flip a status back and forth.
 const FLIP: f64 = 1e-11;
+
+/// Iterations after which a step releases one row at a time (see
+/// `Newton::release`).
+const SINGLE_RELEASE_AFTER: u32 = 4;
 
 impl Solver {
     /// Whether every contact law already holds for the warm-started impulses
@@ -240,6 +248,7 @@ impl Solver {
         nw.velocities(gdt);
         let mut factored = false;
         let mut settled = false;
+        let mut stalled = false;
         for it in 1..=self.params.newton_max_iterations {
             rep.iterations = it;
             if !factored {
@@ -253,9 +262,23 @@ impl Solver {
             let step = nw.eqp_step(eps, &law);
             nw.velocities(gdt);
             let mut changes = nw.block(&law, step);
-            if changes == 0 {
-                changes = nw.release(eps);
+            let blocked_at_once = changes > 0 && step <= 0.0;
+            // A row released at a minimiser still biased by the proximal
+            // term (residual above `lin_tol`) may be blocked again at once
+            // (a wrong sign of 1e-9 on a rolling row: measured, a 2-cycle
+            // for 40 iterations); after such a block, the proximal centre
+            // moves before anything is released again.
+            let biased = nw.eq_residual() > lin_tol;
+            if changes == 0 && !(stalled && biased) {
+                // All wrong-sign rows at once while that converges; one at a
+                // time (the most violated) once it may be cycling: the
+                // classical primal active-set rule.
+                changes = nw.release(eps, it > SINGLE_RELEASE_AFTER);
             }
+            if !biased {
+                stalled = false;
+            }
+            stalled |= blocked_at_once;
             let mut view = NewtonIteration {
                 iteration: it,
                 status_changes: changes,
@@ -364,6 +387,10 @@ impl Newton {
             .extend((0..nb).map(|i| [s.vf[i].x, s.vf[i].y, s.wf[i]]));
         self.jac.clear();
         self.fr.clear();
+        self.activated.clear();
+        self.activated.resize(s.contacts.len(), false);
+        self.dropped.clear();
+        self.dropped.resize(s.contacts.len(), false);
         self.rows.clear();
         self.r.clear();
         self.target.clear();
@@ -639,10 +666,11 @@ impl Newton {
     /// that now carry a normal impulse become equations. Returns how many.
     fn activate_pending(&mut self) -> u32 {
         let mut n = 0;
-        for (rows, r) in self.rows.iter_mut().zip(&self.r) {
+        for (k, (rows, r)) in self.rows.iter_mut().zip(&self.r).enumerate() {
             for q in 1..3 {
                 if rows[q] == Row::Pending && r[0] > 0.0 {
                     rows[q] = Row::Eq;
+                    self.activated[k] = true;
                     n += 1;
                 }
             }
@@ -854,39 +882,69 @@ impl Newton {
     /// interpenetrate (its normal row alone; its friction rows are pending
     /// until it carries a normal impulse), a friction row at its bound whose
     /// velocity runs along its impulse. Returns how many.
-    fn release(&mut self, eps: f64) -> u32 {
+    fn release(&mut self, eps: f64, single: bool) -> u32 {
+        // (contact, row, violation) of the most violated row, for `single`.
+        let mut worst: Option<(usize, usize, f64)> = None;
         let mut changes = 0;
         for k in 0..self.rows.len() {
-            let (r, u, t, fr, rp) = (
-                self.r[k],
-                self.u[k],
-                self.target[k],
-                self.fr[k],
-                self.rprox[k],
-            );
-            let rows = &mut self.rows[k];
-            if rows[0] == Row::Off {
+            let (r, u, t, rp) = (self.r[k], self.u[k], self.target[k], self.rprox[k]);
+            if self.rows[k][0] == Row::Off {
                 let g = u[0] - t[0] + eps * (r[0] - rp[0]);
                 if g < -FLIP {
-                    *rows = [
-                        Row::Eq,
-                        if fr.0 { Row::Pending } else { Row::Off },
-                        if fr.1 { Row::Pending } else { Row::Off },
-                    ];
+                    if single {
+                        if worst.is_none_or(|w| -g > w.2) {
+                            worst = Some((k, 0, -g));
+                        }
+                        continue;
+                    }
+                    self.close(k);
                     changes += 1;
                 }
                 continue;
             }
             for q in 1..3 {
-                if let Row::Bound(c) = rows[q] {
+                if let Row::Bound(c) = self.rows[k][q] {
                     if c * u[q] > FLIP {
-                        rows[q] = Row::Eq;
+                        if single {
+                            if worst.is_none_or(|w| c * u[q] > w.2) {
+                                worst = Some((k, q, c * u[q]));
+                            }
+                            continue;
+                        }
+                        self.rows[k][q] = Row::Eq;
                         changes += 1;
                     }
                 }
             }
         }
+        if let Some((k, q, _)) = worst {
+            if q == 0 {
+                self.close(k);
+            } else {
+                self.rows[k][q] = Row::Eq;
+            }
+            changes = 1;
+        }
         changes
+    }
+
+    /// Closes contact `k`: its normal row an equation, its friction rows
+    /// pending until it carries a normal impulse. A contact that closes
+    /// again after its friction was activated (with friction it unloads,
+    /// without it interpenetrates: no solution has it frictional) closes
+    /// frictionless for the rest of the step, as one closing onto two held
+    /// bodies does (`Solver::frictions`).
+    fn close(&mut self, k: usize) {
+        if self.activated[k] {
+            self.fr[k] = (false, false);
+            self.dropped[k] = true;
+        }
+        let fr = self.fr[k];
+        self.rows[k] = [
+            Row::Eq,
+            if fr.0 { Row::Pending } else { Row::Off },
+            if fr.1 { Row::Pending } else { Row::Off },
+        ];
     }
 
     /// Writes the solution back into the solver: physical impulses,
@@ -901,6 +959,9 @@ impl Newton {
         self.velocities(gdt);
         for (k, c) in s.contacts.iter_mut().enumerate() {
             let (r, rows) = (self.r[k], self.rows[k]);
+            if self.dropped[k] {
+                c.frictional = false;
+            }
             c.r = [r[0] * p, r[1] * p, r[2] * p * c.r_roll];
             c.status = if rows[0] == Row::Off {
                 ContactStatus::Open
