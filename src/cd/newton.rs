@@ -120,6 +120,9 @@ pub(super) struct Newton {
     blocks: Vec<(u32, u32, [usize; 3])>,
     l_values: Vec<f64>,
     mem: Option<MemBuffer>,
+    /// Scratch of the multi-column Woodbury solve, for `mem_cols` columns.
+    mem_multi: Option<MemBuffer>,
+    mem_cols: usize,
     /// Per contact: its moving bodies (or `NONE`) and Jacobian on each.
     jac: Vec<[(usize, Jac); 2]>,
     /// Per contact: whether it has a tangential and a rolling row.
@@ -516,6 +519,7 @@ impl Newton {
         ]);
         self.mem = Some(MemBuffer::try_new(req).map_err(|_| ())?);
         self.symbolic = Some(symbolic);
+        self.mem_cols = 0;
         self.keys.clear();
         self.keys.extend(contacts.iter().map(|c| c.key));
         Ok(())
@@ -620,6 +624,25 @@ impl Newton {
         llt.solve_in_place_with_conj(
             Conj::No,
             MatMut::from_column_major_slice_mut(x, n, 1),
+            Par::Seq,
+            MemStack::new(mem),
+        );
+    }
+
+    /// `Z ← S⁻¹ Z` for the `k` columns of `z` (column-major, `n` rows).
+    fn solve_s_columns(&mut self, z: &mut [f64], k: usize) {
+        let symbolic = self.symbolic.as_ref().expect("factorized");
+        if self.mem_cols < k {
+            let req = symbolic.solve_in_place_scratch::<f64>(k, Par::Seq);
+            self.mem_multi = Some(MemBuffer::new(req));
+            self.mem_cols = k;
+        }
+        let llt = LltRef::new(symbolic, &self.l_values);
+        let n = z.len() / k.max(1);
+        let mem = self.mem_multi.as_mut().expect("allocated above");
+        llt.solve_in_place_with_conj(
+            Conj::No,
+            MatMut::from_column_major_slice_mut(z, n, k),
             Par::Seq,
             MemStack::new(mem),
         );
@@ -743,14 +766,9 @@ impl Newton {
                 }
             }
         }
-        let mut col = std::mem::take(&mut self.x);
-        for j in 0..nb {
-            col.clear();
-            col.extend_from_slice(&z[j * n..(j + 1) * n]);
-            self.solve_s(&mut col);
-            z[j * n..(j + 1) * n].copy_from_slice(&col);
-        }
-        self.x = col;
+        // All columns in one multi-right-hand-side solve: one pass over the
+        // factor instead of one per bound row.
+        self.solve_s_columns(&mut z, nb);
         let cap = faer::Mat::<f64>::from_fn(nb, nb, |a, b| {
             let na = self.bound[a].1;
             (if a == b { 1.0 } else { 0.0 }) + z[b * n + na]
