@@ -1061,11 +1061,11 @@ impl Solver {
         // step opened. That is the gap of the tangent step of its relative
         // motion, `(vt dt)²/2L` about a disk of centre distance L (taken
         // twice), the normal velocity an inexact solve left it (`un dt`,
-        // zero when the step is exact), and how far the pushes out of
-        // overlaps have moved its bodies in this projection. A gap that was
-        // there before the step is left to the next step's target, and a
-        // disk locked in place is not pulled: the projection cannot let it
-        // creep.
+        // zero when the step is exact), and how far the projection's other
+        // corrections have moved its two bodies (`moved` less its own). A
+        // gap that was there before the step is left to the next step's
+        // target, and a disk locked in place is not pulled: the projection
+        // cannot let it creep.
         self.moved.clear();
         self.moved.resize(bed.len(), 0.0);
         self.own.clear();
