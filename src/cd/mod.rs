@@ -1031,9 +1031,9 @@ impl Solver {
             bed.pos[i] += self.v[i] * dt;
             self.phi[i] += self.omega[i] * dt;
         }
-        let moved = self.project(bed);
+        let projected = self.project(bed);
         bed.reindex();
-        moved
+        projected
     }
 
     /// Gap projection, after the positions have moved: no contact ends
@@ -1086,12 +1086,14 @@ impl Solver {
             let mut worst = 0.0f64;
             for (k, c) in self.contacts.iter().enumerate() {
                 let a = c.a as usize;
-                let (pb, imb) = match c.b {
+                // The other body (`a` itself for the floor), its position
+                // in the image the contact was detected in, its inverse mass.
+                let (jb, pb, imb) = match c.b {
                     Other::Body(j) => {
                         let shift = ((c.key & 3) as f64 - 1.0) * width;
-                        (bed.pos[j] + DVec2::new(shift, 0.0), self.inv_m[j])
+                        (j, bed.pos[j] + DVec2::new(shift, 0.0), self.inv_m[j])
                     }
-                    Other::Floor => (DVec2::new(bed.pos[a].x, 0.0), 0.0),
+                    Other::Floor => (a, DVec2::new(bed.pos[a].x, 0.0), 0.0),
                 };
                 let d = bed.pos[a] - pb;
                 let dist = d.length();
@@ -1101,10 +1103,6 @@ impl Solver {
                 // leaves a separating contact a decaying Rn (0.2× a sweep)
                 // that would glue a falling disk to its support.
                 let loaded = c.r[0] > 0.0 && c.status != ContactStatus::Open;
-                let jb = match c.b {
-                    Other::Body(j) => j,
-                    Other::Floor => a,
-                };
                 // What others moved its bodies by.
                 let mut by_others = self.moved[a] - self.own[k][0];
                 if jb != a {
