@@ -432,6 +432,8 @@ pub struct Solver {
     best: Snapshot,
     /// Closed or closing contacts of each body in the current step.
     held: Vec<u32>,
+    /// Per contact: whether it is closed or closing in this step (`frictions`).
+    contact_held: Vec<bool>,
     /// Scratch body velocity changes of the CG step.
     dv: Vec<DVec2>,
     dw: Vec<f64>,
@@ -468,6 +470,7 @@ impl Solver {
             omega_prev: Vec::new(),
             best: Snapshot::default(),
             held: Vec::new(),
+            contact_held: Vec::new(),
             dv: Vec::new(),
             dw: Vec::new(),
             rng: TieBreak::new(scene.seed() ^ 0x005e_ed0f_c0de),
@@ -723,10 +726,13 @@ impl Solver {
         let dt = self.params.dt;
         self.held.clear();
         self.held.resize(self.v.len(), 0);
+        self.contact_held.clear();
         for k in 0..self.contacts.len() {
             let c = self.contacts[k];
             let closing = c.gap + dt * self.local_velocity(&c)[0] < 0.0;
-            if c.closed || closing {
+            let held = c.closed || closing;
+            self.contact_held.push(held);
+            if held {
                 self.held[c.a as usize] += 1;
                 if let Other::Body(j) = c.b {
                     self.held[j] += 1;
@@ -739,7 +745,7 @@ impl Solver {
             // other closed or closing contact". (Counting it whether held or
             // not gave friction to a contact closing unpredicted on a disk
             // that already sat on another: stick at both is over-determined.)
-            let own = u32::from(c.closed || c.gap + dt * self.local_velocity(&c)[0] < 0.0);
+            let own = u32::from(self.contact_held[k]);
             let alone_a = self.held[c.a as usize] <= own;
             let alone_b = match c.b {
                 Other::Body(j) => self.inv_m[j] > 0.0 && self.held[j] <= own,
