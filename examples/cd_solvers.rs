@@ -5,10 +5,10 @@
 //! the CSV). Thread CPU time; every run sequential on one thread.
 //!
 //! `cargo run --release --example cd_solvers -- docs/bench/solvers`
-//! (1000 disks at 40°, both solvers, seed 1; at 90° Newton only, seeds
+//! (1000 disks at 40°, both solvers, seeds 1–3; at 90° Newton only, seeds
 //! 1–4; 150 disks on 16 d at 10°–90°, seeds 1–4, both). Rows already in
 //! `OUT.csv` are kept and not run again, so an interrupted run resumes.
-//! `--scaling` instead grows the bed at θc = 90° (Newton 250, 500, 1000
+//! `--scaling` instead grows the bed at θc = 90° (Newton 250 to 4000
 //! disks, Gauss–Seidel 250 and 500; seed 1, 32 d) into
 //! `OUT-scaling.*`. `--quick` runs one tiny bed. `--render` runs nothing and
 //! only writes `OUT.md` from the rows in `OUT.csv`.
@@ -25,7 +25,7 @@ struct Group {
     seeds: std::ops::Range<u64>,
 }
 
-const HEADER: [&str; 18] = [
+const HEADER: [&str; 19] = [
     "particles",
     "width_d",
     "theta_c",
@@ -36,6 +36,7 @@ const HEADER: [&str; 18] = [
     "quiescent_steps",
     "newton_iterations",
     "factorizations",
+    "factor_solves",
     "fallbacks",
     "wait_cap_hits",
     "unconverged_steps",
@@ -68,7 +69,7 @@ fn main() -> Result<()> {
         seeds,
     };
     let groups: Vec<Group> = if scaling {
-        [250, 500, 1000]
+        [250, 500, 1000, 2000, 4000]
             .into_iter()
             .map(|n| one(n, 32.0, 90.0, 1..2))
             .collect()
@@ -78,7 +79,7 @@ fn main() -> Result<()> {
         // The paper's size at 40° (both solvers) and at the 90° limit
         // (Newton only: Gauss–Seidel's 1000-disk runs at 90° take 6–10
         // minutes each), then the small beds over θc, four paired seeds.
-        let mut g = vec![one(1000, 32.0, 40.0, 1..2), one(1000, 32.0, 90.0, 1..5)];
+        let mut g = vec![one(1000, 32.0, 40.0, 1..4), one(1000, 32.0, 90.0, 1..5)];
         for theta_c in [10.0, 30.0, 50.0, 70.0, 90.0] {
             g.push(one(150, 16.0, theta_c, 1..5));
         }
@@ -145,6 +146,7 @@ fn main() -> Result<()> {
                     c.quiescent_steps.to_string(),
                     c.newton_iterations.to_string(),
                     c.factorizations.to_string(),
+                    c.factor_solves.to_string(),
                     c.fallbacks.to_string(),
                     c.wait_cap_hits.to_string(),
                     c.unconverged_steps.to_string(),
@@ -171,7 +173,7 @@ fn main() -> Result<()> {
 /// The table of the CSV's rows, with the per-step columns derived.
 fn markdown(rows: &[Vec<String>], scaling: bool) -> Result<String> {
     let mut md = String::from(
-        "| disks | width (d) | θc | seed | solver | CPU (s) | steps | quiescent | Newton it./step | factorizations/step | GS fallbacks | wait-cap hits | unconverged | max law residual (g·dt) | force imbalance (m g) | overlap (d) | ρ | ρ CA |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| disks | width (d) | θc | seed | solver | CPU (s) | steps | quiescent | Newton it./step | factorizations/step | corrected solves/step | GS fallbacks | wait-cap hits | unconverged | max law residual (g·dt) | force imbalance (m g) | overlap (d) | ρ | ρ CA |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     let mut per_step = String::new();
     for r in rows {
@@ -184,7 +186,7 @@ fn markdown(rows: &[Vec<String>], scaling: bool) -> Result<String> {
         let solved = (steps - quiet).max(1.0);
         writeln!(
             md,
-            "| {} | {} | {} | {} | {} | {:.2} | {} | {:.0} % | {:.2} | {:.2} | {} | {} | {} | {:.1e} | {:.1e} | {:.1e} | {:.4} | {:.4} |",
+            "| {} | {} | {} | {} | {} | {:.2} | {} | {:.0} % | {:.2} | {:.2} | {:.2} | {} | {} | {} | {:.1e} | {:.1e} | {:.1e} | {:.4} | {:.4} |",
             r[0],
             r[1],
             r[2],
@@ -195,14 +197,15 @@ fn markdown(rows: &[Vec<String>], scaling: bool) -> Result<String> {
             100.0 * quiet / steps.max(1.0),
             num(8)? / solved,
             num(9)? / solved,
-            r[10],
+            num(10)? / solved,
             r[11],
             r[12],
-            num(13)?,
+            r[13],
             num(14)?,
             num(15)?,
             num(16)?,
             num(17)?,
+            num(18)?,
         )?;
         writeln!(
             per_step,

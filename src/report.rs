@@ -149,10 +149,11 @@ pub fn table(scene: &Scene, out: &RunOutput) -> String {
         );
         if cd.newton_iterations > 0 || cd.quiescent_steps > 0 {
             s += &format!(
-                "  CD Newton               {} quiescent steps, {} iterations, {} factorizations, {} symbolic analyses, {} fallbacks to Gauss–Seidel\n",
+                "  CD Newton               {} quiescent steps, {} iterations, {} factorizations, {} corrected solves, {} symbolic analyses, {} fallbacks to Gauss–Seidel\n",
                 cd.quiescent_steps,
                 cd.newton_iterations,
                 cd.factorizations,
+                cd.factor_solves,
                 cd.symbolic_analyses,
                 cd.fallbacks
             );

@@ -124,6 +124,12 @@ pub struct CdParams {
     pub regularization: f64,
     /// Newton: status updates per step before the fallback to Gauss–Seidel.
     pub newton_max_iterations: u32,
+    /// Newton: rows in which a step's linear system may differ from the one
+    /// last factorized (statuses changed, bodies moved, contacts new or
+    /// gone) before it is factorized anew; below, the factor is corrected
+    /// by a low-rank update (`newton/lowrank.rs`). 0 factorizes on every
+    /// change.
+    pub newton_dirty_max: u32,
     /// Gap projection (`Solver::project`): a loaded contact's gap that the
     /// step opened, or an overlap, above this (1e-9 d) is corrected, in at
     /// most `projection_sweeps` (1000) sweeps. Positions converge as
@@ -170,6 +176,7 @@ impl CdParams {
             law_tolerance: c.law_tolerance,
             regularization: c.regularization,
             newton_max_iterations: c.newton_max_iterations as u32,
+            newton_dirty_max: 24,
             projection_tolerance: 1e-9 * scene.diameter(),
             projection_sweeps: 1000,
         }
@@ -293,6 +300,8 @@ pub struct StepStats {
     /// analysis was redone, and whether the step fell back to Gauss–Seidel.
     pub newton_iterations: u32,
     pub factorizations: u32,
+    /// Newton: solves with a factor made for another system (`lowrank.rs`).
+    pub factor_solves: u32,
     pub symbolic: bool,
     pub fallback: bool,
     /// Largest position correction of the gap projection, in d.
@@ -340,6 +349,9 @@ pub struct CdStats {
     pub newton_iterations: u64,
     #[serde(default)]
     pub factorizations: u64,
+    /// Solves with a factor made for another system, corrected.
+    #[serde(default)]
+    pub factor_solves: u64,
     #[serde(default)]
     pub symbolic_analyses: u64,
     #[serde(default)]
@@ -372,6 +384,7 @@ impl CdStats {
         self.quiescent_steps += s.quiescent as u64;
         self.newton_iterations += s.newton_iterations as u64;
         self.factorizations += s.factorizations as u64;
+        self.factor_solves += s.factor_solves as u64;
         self.symbolic_analyses += s.symbolic as u64;
         self.fallbacks += s.fallback as u64;
         self.max_projection_d = self.max_projection_d.max(s.projection);

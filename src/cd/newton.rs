@@ -22,9 +22,12 @@
 //! `Rn`); that part has the rank of the number of bound rows and is applied
 //! by the Sherman–Morrison–Woodbury formula around the Cholesky factor of
 //! `S`. Rows not `Eq` stay in the pattern as identity rows, so the symbolic
-//! analysis (AMD ordering, elimination tree) depends on the contact list only
-//! and is reused while it is unchanged; the numeric factorization is redone
-//! when a status changes.
+//! analysis (AMD ordering, elimination tree) depends on the contact list
+//! only. A factor is kept across iterations and steps: a system that
+//! differs from the factor's in a few rows (statuses changed, bodies moved,
+//! contacts new or gone) is solved by the factor and an exact low-rank
+//! correction (`lowrank.rs`), and factorized anew only past
+//! `CdParams::newton_dirty_max` such rows.
 //!
 //! **The iteration**, each loop exact at its limit:
 //! - *proximal point*: the subproblem carries `ε (R − R_prox)`; when it is
@@ -49,6 +52,8 @@
 //! tries again, and falls back to a full Gauss–Seidel solve, counted.
 //! Before any of this, a step whose warm start already satisfies every law
 //! is accepted as it is (exact quiescence).
+
+mod lowrank;
 
 use super::{Contact, NEWTON_GS_ROUNDS, NEWTON_GS_SWEEPS, Snapshot, Solver, StepStats, law::Law};
 use crate::bed::Other;
@@ -102,6 +107,12 @@ pub struct NewtonReport {
     pub converged: bool,
     pub iterations: u32,
     pub factorizations: u32,
+    /// Solves with a factor made for other statuses or geometry, one per
+    /// right-hand side (`lowrank.rs`: its columns, the iterate's solve and
+    /// its refinement).
+    pub factor_solves: u32,
+    /// Linear solves, direct or by GMRES.
+    pub solves: u32,
     /// Whether the symbolic analysis was redone (the contact list changed).
     pub symbolic: bool,
 }
@@ -153,6 +164,29 @@ pub(super) struct Newton {
     bound: Vec<(usize, usize, f64)>,
     z: Vec<f64>,
     cap: Option<faer::linalg::solvers::PartialPivLu<f64>>,
+    /// The statuses the factor (and its Woodbury columns) were made for,
+    /// and whether there is one for the current symbolic analysis.
+    fact_rows: Vec<[Row; 3]>,
+    has_factor: bool,
+    /// Keys of the current contacts; whether they are the factor's
+    /// (`keys`); else each one's index in the factor (or `NONE`).
+    cur_keys: Vec<u64>,
+    same_keys: bool,
+    to_fact: Vec<usize>,
+    /// Scratch: the residual of the refinement.
+    resid: Vec<f64>,
+    /// The factor's Jacobians and body lists (for its operator `A0`), and
+    /// the low-rank correction to the current system.
+    fact_jac: Vec<[(usize, Jac); 2]>,
+    fact_body_start: Vec<usize>,
+    fact_body_list: Vec<u32>,
+    lr: lowrank::LowRank,
+    /// `ε` and `g dt` of the system.
+    eps: f64,
+    gdt: f64,
+    /// Scratch: per body velocity change (the operator), right-hand side.
+    dq: Vec<[f64; 3]>,
+    rhs: Vec<f64>,
 }
 
 const NONE: usize = usize::MAX;
@@ -204,12 +238,13 @@ impl Solver {
             let rep = self.newton_solve(|it| obs.cd_newton_iteration(step, it));
             out.newton_iterations += rep.iterations;
             out.factorizations += rep.factorizations;
+            out.factor_solves += rep.factor_solves;
             out.symbolic |= rep.symbolic;
             if rep.converged {
                 converged = true;
                 break;
             }
-            if rep.factorizations == 0 {
+            if rep.solves == 0 {
                 break;
             }
         }
@@ -236,33 +271,29 @@ impl Solver {
         let p = self.params.impulse_scale;
         let law = self.params.law;
         let mut nw = std::mem::take(&mut self.newton);
-        nw.setup(self, p);
-        if nw.symbolic_needed(&self.contacts) {
-            if nw.analyse(&self.contacts).is_err() {
-                self.newton = nw;
-                return rep;
-            }
-            rep.symbolic = true;
-        }
         let lin_tol = 1e-3 * self.params.law_tolerance;
         let eps = self.params.regularization;
+        nw.eps = eps;
+        nw.gdt = gdt;
+        nw.setup(self, p);
+        nw.map_to_factor();
+        if nw.has_factor {
+            nw.lr_map();
+        }
+        let solve = SolveParams {
+            dirty_max: self.params.newton_dirty_max as usize,
+            tol: 0.1 * lin_tol,
+        };
         nw.admissible_start(&law);
         nw.rprox.clone_from(&nw.r);
         nw.velocities(gdt);
-        let mut factored = false;
         let mut settled = false;
         let mut stalled = false;
         for it in 1..=self.params.newton_max_iterations {
             rep.iterations = it;
-            if !factored {
-                if nw.factor(eps, gdt).is_err() {
-                    break;
-                }
-                nw.prepare_woodbury(gdt);
-                rep.factorizations += 1;
-                factored = true;
-            }
-            let step = nw.eqp_step(eps, &law);
+            let Ok(step) = nw.eqp_step(&law, &solve, &mut rep) else {
+                break;
+            };
             nw.velocities(gdt);
             let mut changes = nw.block(&law, step);
             let blocked_at_once = changes > 0 && step <= 0.0;
@@ -295,7 +326,6 @@ impl Solver {
                 view.status_changes = changes;
             }
             if changes > 0 {
-                factored = false;
                 nw.velocities(gdt);
                 each(&view);
                 continue;
@@ -313,8 +343,8 @@ impl Solver {
         }
         // The iterate is admissible even when unsettled: write it back, for
         // the Gauss–Seidel round that follows or for the caller's check.
-        if rep.factorizations > 0 {
-            nw.write_back(self, p, gdt);
+        if rep.solves > 0 {
+            nw.write_back(self, p, gdt, lin_tol);
             rep.converged = settled && self.law_residual() <= self.params.law_tolerance * gdt;
         }
         self.newton = nw;
@@ -375,6 +405,76 @@ fn gather(j: &Jac, q: [f64; 3]) -> [f64; 3] {
     ]
 }
 
+/// What a linear solve of a Newton iteration needs to know.
+struct SolveParams {
+    /// Rows a system may differ from its factor's in before it is
+    /// factorized anew (`CdParams::newton_dirty_max`).
+    dirty_max: usize,
+    /// Largest residual of a solve, scaled units (g·dt).
+    tol: f64,
+}
+
+impl Newton {
+    /// `y ← A x`, the linear system of the current statuses: on the `Eq`
+    /// rows `W + εI` applied to the impulses the unknowns make (a bound row
+    /// `c` times its normal row's), the identity on the other rows.
+    fn apply(&mut self, x: &[f64], y: &mut [f64]) {
+        let rt = |rows: &[Row; 3], k: usize| {
+            let mut r = [0.0; 3];
+            for q in 0..3 {
+                r[q] = match rows[q] {
+                    Row::Eq => x[3 * k + q],
+                    Row::Bound(c) => c * x[3 * k],
+                    Row::Off | Row::Pending => 0.0,
+                };
+            }
+            r
+        };
+        self.dq.clear();
+        self.dq.resize(self.pm.len(), [0.0; 3]);
+        for (k, sides) in self.jac.iter().enumerate() {
+            let r = rt(&self.rows[k], k);
+            for (i, j) in sides {
+                if *i != NONE {
+                    let g = spread(j, r);
+                    let pm = self.pm[*i];
+                    let d = &mut self.dq[*i];
+                    d[0] += g[0] * pm[0];
+                    d[1] += g[1] * pm[0];
+                    d[2] += g[2] * pm[1];
+                }
+            }
+        }
+        for (k, sides) in self.jac.iter().enumerate() {
+            let mut acc = [0.0; 3];
+            for (i, j) in sides {
+                if *i != NONE {
+                    let v = gather(j, self.dq[*i]);
+                    for p in 0..3 {
+                        acc[p] += v[p];
+                    }
+                }
+            }
+            for p in 0..3 {
+                let idx = 3 * k + p;
+                y[idx] = if self.rows[k][p] == Row::Eq {
+                    acc[p] / self.gdt + self.eps * x[idx]
+                } else {
+                    x[idx]
+                };
+            }
+        }
+    }
+}
+
+impl Newton {
+    /// `x ← A0⁻¹ x`, `A0` the system of the factor, in its own row order:
+    /// the factor, then the Woodbury correction of its bound rows.
+    fn precondition_factor(&mut self, x: &mut [f64]) {
+        self.precondition_factor_columns(x, 1);
+    }
+}
+
 impl Newton {
     /// Per-step state: Jacobians, body lists, free velocities, targets, the
     /// warm impulses and the initial statuses.
@@ -397,6 +497,8 @@ impl Newton {
         self.rows.clear();
         self.r.clear();
         self.target.clear();
+        self.cur_keys.clear();
+        self.cur_keys.extend(s.contacts.iter().map(|c| c.key));
         let mut count = vec![0usize; nb];
         for c in &s.contacts {
             let a = c.a as usize;
@@ -454,17 +556,34 @@ impl Newton {
         }
     }
 
-    fn symbolic_needed(&self, contacts: &[Contact]) -> bool {
-        self.symbolic.is_none()
-            || self.keys.len() != contacts.len()
-            || self.keys.iter().zip(contacts).any(|(&k, c)| k != c.key)
+    /// Maps the current contacts onto those of the factor (both lists are
+    /// sorted by key): `same_keys` if they are the same list, else each
+    /// current contact's index in the factor's list (or `NONE`).
+    fn map_to_factor(&mut self) {
+        self.same_keys = self.symbolic.is_some() && self.keys == self.cur_keys;
+        if self.same_keys || self.symbolic.is_none() {
+            return;
+        }
+        self.to_fact.clear();
+        let mut j = 0;
+        for &key in &self.cur_keys {
+            while j < self.keys.len() && self.keys[j] < key {
+                j += 1;
+            }
+            self.to_fact
+                .push(if j < self.keys.len() && self.keys[j] == key {
+                    j
+                } else {
+                    NONE
+                });
+        }
     }
 
     /// The pattern of the lower triangle of `W` (3 rows per contact; a block
     /// for every pair of contacts that share a moving body) and its symbolic
     /// Cholesky analysis with an AMD ordering.
-    fn analyse(&mut self, contacts: &[Contact]) -> Result<(), ()> {
-        let nc = contacts.len();
+    fn analyse(&mut self) -> Result<(), ()> {
+        let nc = self.cur_keys.len();
         let mut pairs: Vec<(u32, u32)> = (0..nc as u32).map(|k| (k, k)).collect();
         for i in 0..self.body_start.len() - 1 {
             let list = &self.body_list[self.body_start[i]..self.body_start[i + 1]];
@@ -519,9 +638,10 @@ impl Newton {
         ]);
         self.mem = Some(MemBuffer::try_new(req).map_err(|_| ())?);
         self.symbolic = Some(symbolic);
+        self.has_factor = false;
         self.mem_cols = 0;
-        self.keys.clear();
-        self.keys.extend(contacts.iter().map(|c| c.key));
+        self.keys.clone_from(&self.cur_keys);
+        self.same_keys = true;
         Ok(())
     }
 
@@ -615,20 +735,6 @@ impl Newton {
         Ok(())
     }
 
-    /// `x ← S⁻¹ x` with the current factor.
-    fn solve_s(&mut self, x: &mut [f64]) {
-        let symbolic = self.symbolic.as_ref().expect("factorized");
-        let llt = LltRef::new(symbolic, &self.l_values);
-        let n = x.len();
-        let mem = self.mem.as_mut().expect("factorized");
-        llt.solve_in_place_with_conj(
-            Conj::No,
-            MatMut::from_column_major_slice_mut(x, n, 1),
-            Par::Seq,
-            MemStack::new(mem),
-        );
-    }
-
     /// `Z ← S⁻¹ Z` for the `k` columns of `z` (column-major, `n` rows).
     fn solve_s_columns(&mut self, z: &mut [f64], k: usize) {
         let symbolic = self.symbolic.as_ref().expect("factorized");
@@ -646,6 +752,29 @@ impl Newton {
             Par::Seq,
             MemStack::new(mem),
         );
+    }
+
+    /// `P⁻¹` (the factor, then its bound rows' Woodbury correction) on the
+    /// `k` columns of `z`, column-major, in the factor's row order.
+    fn precondition_factor_columns(&mut self, z: &mut [f64], k: usize) {
+        let n = z.len() / k.max(1);
+        self.solve_s_columns(z, k);
+        if let Some(cap) = &self.cap {
+            let nb = self.bound.len();
+            let rhs = faer::Mat::<f64>::from_fn(nb, k, |a, c| z[c * n + self.bound[a].1]);
+            let alpha = faer::linalg::solvers::Solve::solve(cap, &rhs);
+            for c in 0..k {
+                let col = &mut z[c * n..(c + 1) * n];
+                for j in 0..nb {
+                    let aj = alpha[(j, c)];
+                    if aj != 0.0 {
+                        for (xi, zi) in col.iter_mut().zip(&self.z[j * n..(j + 1) * n]) {
+                            *xi -= zi * aj;
+                        }
+                    }
+                }
+            }
+        }
     }
 
     /// Friction coefficient of row 1 (sliding) or 2 (rolling).
@@ -783,7 +912,8 @@ impl Newton {
     /// `C` makes each bound row `c Rn`), then takes it up to the first law
     /// it would break (a normal impulse reaching zero, a friction impulse
     /// reaching `μ Rn`). The full step stays in `self.x`.
-    fn eqp_step(&mut self, eps: f64, law: &Law) -> f64 {
+    fn eqp_step(&mut self, law: &Law, sp: &SolveParams, rep: &mut NewtonReport) -> Result<f64, ()> {
+        let eps = self.eps;
         let n = 3 * self.jac.len();
         let mut x = std::mem::take(&mut self.x);
         x.clear();
@@ -802,19 +932,9 @@ impl Newton {
                 }
             }
         }
-        self.solve_s(&mut x);
-        if let Some(cap) = &self.cap {
-            let nb = self.bound.len();
-            let rhs = faer::Mat::<f64>::from_fn(nb, 1, |a, _| x[self.bound[a].1]);
-            let alpha = faer::linalg::solvers::Solve::solve(cap, &rhs);
-            for j in 0..nb {
-                let aj = alpha[(j, 0)];
-                if aj != 0.0 {
-                    for (xi, zi) in x.iter_mut().zip(&self.z[j * n..(j + 1) * n]) {
-                        *xi -= zi * aj;
-                    }
-                }
-            }
+        if let Err(e) = self.solve(&mut x, sp, rep) {
+            self.x = x;
+            return Err(e);
         }
         // Ratio test.
         let mut step: f64 = 1.0;
@@ -852,7 +972,87 @@ impl Newton {
         }
         self.x = x;
         self.enforce();
-        step
+        Ok(step)
+    }
+
+    /// `x ← A⁻¹ x` for the current statuses: with the factor and the
+    /// low-rank correction of the rows where the system differs from the
+    /// factor's (`lowrank.rs`) while there are at most `dirty_max` of them
+    /// and the refined solve reaches `tol`; else with a new factor.
+    fn solve(&mut self, x: &mut [f64], sp: &SolveParams, rep: &mut NewtonReport) -> Result<(), ()> {
+        rep.solves += 1;
+        if self.has_factor && self.lr_mark(sp.dirty_max) {
+            let before = self.lr.solves;
+            let done = self.lr_refined(x, sp.tol);
+            rep.factor_solves += self.lr.solves - before;
+            if done? {
+                return Ok(());
+            }
+        }
+        // Until the new factor exists, the old one is gone.
+        self.has_factor = false;
+        if !self.same_keys {
+            self.analyse()?;
+            rep.symbolic = true;
+        }
+        self.factor(self.eps, self.gdt)?;
+        self.prepare_woodbury(self.gdt);
+        rep.factorizations += 1;
+        self.fact_rows.clone_from(&self.rows);
+        self.fact_jac.clone_from(&self.jac);
+        self.fact_body_start.clone_from(&self.body_start);
+        self.fact_body_list.clone_from(&self.body_list);
+        self.has_factor = true;
+        self.lr = lowrank::LowRank::default();
+        self.lr_map();
+        self.lr_solve(x)
+    }
+
+    /// `x ← A⁻¹ x` by the corrected factor with iterative refinement (the
+    /// Woodbury formula loses digits around a nearly singular factor):
+    /// up to three corrections `x += A⁻¹ (b − A x)` until the residual is at
+    /// most `tol` (or 1e-12 of `b`). Returns `false`, with `x` restored to
+    /// `b`, if it did not get there (factorize).
+    fn lr_refined(&mut self, x: &mut [f64], tol: f64) -> Result<bool, ()> {
+        let mut b = std::mem::take(&mut self.rhs);
+        b.clear();
+        b.extend_from_slice(x);
+        let bn = b.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let tol = tol.max(1e-12 * bn);
+        self.lr_solve(x)?;
+        let mut r = std::mem::take(&mut self.resid);
+        r.resize(x.len(), 0.0);
+        let mut ok = false;
+        for correction in 0..=3 {
+            self.apply(x, &mut r);
+            let mut worst: f64 = 0.0;
+            for (ri, bi) in r.iter_mut().zip(&b) {
+                *ri = bi - *ri;
+                // NaN is never within the tolerance (`f64::max` drops it).
+                worst = if ri.is_nan() {
+                    f64::INFINITY
+                } else {
+                    worst.max(ri.abs())
+                };
+            }
+            if worst <= tol {
+                ok = true;
+                break;
+            }
+            if correction == 3 {
+                break;
+            }
+            self.lr_solve(&mut r)?;
+            for (xi, ri) in x.iter_mut().zip(&r) {
+                *xi += ri;
+            }
+        }
+        if !ok {
+            x.copy_from_slice(&b);
+        }
+        self.resid = r;
+        self.rhs = b;
+        Ok(ok)
     }
 
     /// After a partial step: the rows that reached a bound join it (a
@@ -966,8 +1166,13 @@ impl Newton {
     }
 
     /// Writes the solution back into the solver: physical impulses,
-    /// statuses and body velocities.
-    fn write_back(&mut self, s: &mut Solver, p: f64, gdt: f64) {
+    /// statuses and body velocities. A friction row at its bound whose
+    /// velocity is zero (within `still`, g·dt) is as much a stuck row as a
+    /// rolling one (both laws hold); it is reported stuck, as the local
+    /// solve of Gauss–Seidel reports it, so the next step starts it as an
+    /// equation: a bed at rest then carries no bound rows, whose Woodbury
+    /// columns each cost a solve with the factor.
+    fn write_back(&mut self, s: &mut Solver, p: f64, gdt: f64, still: f64) {
         for (r, rows) in self.r.iter_mut().zip(&self.rows) {
             if rows[0] == Row::Off {
                 *r = [0.0; 3];
@@ -981,11 +1186,13 @@ impl Newton {
                 c.frictional = false;
             }
             c.r = [r[0] * p, r[1] * p, r[2] * p * c.r_roll];
+            let u = self.u[k];
+            let moving = |q: usize| matches!(rows[q], Row::Bound(_)) && u[q].abs() > still;
             c.status = if rows[0] == Row::Off {
                 ContactStatus::Open
-            } else if matches!(rows[2], Row::Bound(_)) {
+            } else if moving(2) {
                 ContactStatus::Rolling
-            } else if matches!(rows[1], Row::Bound(_)) || !c.frictional {
+            } else if moving(1) || !c.frictional {
                 ContactStatus::Sliding
             } else {
                 ContactStatus::Stick

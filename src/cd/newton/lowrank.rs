@@ -1,0 +1,629 @@
+//! Solving with a factor made for other statuses or geometry: an exact
+//! low-rank (Woodbury) correction whose columns are computed once per row
+//! and factor and reused by every later solve.
+//!
+//! Let `A0` be the system the factor was made for (its statuses, its
+//! Jacobians, its bound rows by their own Woodbury columns) and `A` the
+//! current one, both on one index space: the factor's rows, then the rows of
+//! contacts it lacks (identity in `A0`). They differ only in the rows and
+//! columns of a *dirty* set `D`: rows whose status changed, the rows of
+//! contacts whose bodies moved, the normal rows of contacts whose bound rows
+//! changed, rows of new contacts that are equations, rows of vanished
+//! contacts that were. With `E` the unit columns of `D`,
+//!
+//! `A = A0 + E X + Y Eᵀ`, `X = (A − A0)[D, :]`, `Y = (A − A0)[¬D, D]`,
+//!
+//! a correction of rank `2|D|`, and by the Woodbury formula
+//! `A⁻¹ b = y − Z C⁻¹ Vᵀ y` with `y = A0⁻¹ b`, `Z = A0⁻¹ [E Y]`,
+//! `V = [Xᵀ E]`, `C = I + Vᵀ Z`. The columns `A0⁻¹ e_d` are fixed for the
+//! factor's life; `A0⁻¹ Y e_d` follows from `A0⁻¹ (A e_d)`, one solve, redone
+//! only when column `d` of `A` changes, and from `A0⁻¹ e_d` (as
+//! `A0⁻¹ (A0 e_d) = e_d`). A Newton iteration that changes one status thus
+//! costs one or two solves with the factor and a small dense system, not a
+//! factorization.
+
+use super::{Jac, NONE, Newton, Row};
+
+/// Cached columns of one dirty row (index space of [`Newton::lr_unified`]).
+#[derive(Clone, Default)]
+pub(super) struct DirtyRow {
+    pub(super) u: usize,
+    /// `A0⁻¹ e_u`.
+    ze: Vec<f64>,
+    /// Column `u` of `A` (sparse) and `A0⁻¹` of it.
+    col: Vec<(usize, f64)>,
+    za: Vec<f64>,
+    /// Row `u` is no equation of `A`: `za` is `ze`.
+    za_is_ze: bool,
+}
+
+/// Workspace of the low-rank correction, kept for the life of a factor.
+#[derive(Default)]
+pub(super) struct LowRank {
+    /// Rows of the factor's space (3 per contact of the factor).
+    pub(super) n0: usize,
+    /// Dirty rows in the order they became dirty, and each row's position
+    /// in that list (or `NONE`).
+    pub(super) dirty: Vec<DirtyRow>,
+    pub(super) pos: Vec<usize>,
+    /// Current contact → its first row in the unified space; unified
+    /// contact → current contact (or `NONE`: a contact the factor had that
+    /// is gone).
+    pub(super) cur_u: Vec<usize>,
+    pub(super) u_cur: Vec<usize>,
+    /// The capacitance system's LU, and whether it is for the current
+    /// dirty set and columns.
+    cap: Option<faer::linalg::solvers::PartialPivLu<f64>>,
+    cap_valid: bool,
+    /// Scratch vectors of the unified space.
+    y: Vec<f64>,
+    /// `K[j', j] = −(A − A0)[d', d]` over the dirty rows.
+    kmat: Option<faer::Mat<f64>>,
+    pub(super) solves: u32,
+    /// Rows of `A − A0` at the dirty rows (sparse), and solve scratch.
+    xrow: Vec<Vec<(usize, f64)>>,
+    buf: Vec<f64>,
+    /// The current keys the space was made for.
+    mapped_keys: Vec<u64>,
+}
+
+impl Newton {
+    /// Unified index space for the current contacts: the factor's rows,
+    /// then 3 rows per current contact the factor lacks.
+    pub(super) fn lr_map(&mut self) {
+        let nf = self.keys.len();
+        let lr = &mut self.lr;
+        lr.n0 = 3 * nf;
+        lr.cur_u.clear();
+        lr.u_cur.clear();
+        lr.u_cur.resize(nf, NONE);
+        let mut extra = 0;
+        for k in 0..self.cur_keys.len() {
+            let k0 = if self.same_keys { k } else { self.to_fact[k] };
+            if k0 != NONE {
+                lr.cur_u.push(3 * k0);
+                lr.u_cur[k0] = k;
+            } else {
+                lr.cur_u.push(3 * (nf + extra));
+                lr.u_cur.push(k);
+                extra += 1;
+            }
+        }
+        let n = 3 * lr.u_cur.len();
+        if lr.mapped_keys != self.cur_keys {
+            // The rows past the factor's now belong to other contacts: their
+            // dirty entries go; the factor's rows keep theirs (`A0⁻¹ e_d`
+            // holds; the column of `A` is compared before each use).
+            lr.mapped_keys.clone_from(&self.cur_keys);
+            let n0 = lr.n0;
+            lr.dirty.retain(|d| d.u < n0);
+            for d in &mut lr.dirty {
+                d.ze.resize(n, 0.0);
+                d.col.clear();
+                d.za.clear();
+            }
+            lr.pos.clear();
+            lr.pos.resize(n, NONE);
+            for (j, d) in lr.dirty.iter().enumerate() {
+                lr.pos[d.u] = j;
+            }
+            lr.cap_valid = false;
+        }
+    }
+
+    /// Marks the rows where the current system differs from the factor's.
+    /// Returns `false` if there are more than `max` of them (factorize).
+    pub(super) fn lr_mark(&mut self, max: usize) -> bool {
+        let nu = self.lr.u_cur.len();
+        let nf = self.keys.len();
+        for uc in 0..nu {
+            let k = self.lr.u_cur[uc];
+            let base = 3 * uc;
+            let (fr, fj): ([Row; 3], Option<&[(usize, Jac); 2]>) = if uc < nf {
+                (self.fact_rows[uc], Some(&self.fact_jac[uc]))
+            } else {
+                ([Row::Off; 3], None)
+            };
+            let cr = if k == NONE {
+                [Row::Off; 3]
+            } else {
+                self.rows[k]
+            };
+            let moved = match (k, fj) {
+                (NONE, _) | (_, None) => true,
+                (k, Some(j)) => self.jac[k] != *j,
+            };
+            let bound = |r: &[Row; 3]| r[1..].iter().any(|x| matches!(x, Row::Bound(_)));
+            let bound_changed = (bound(&cr) || bound(&fr)) && cr[1..] != fr[1..];
+            for p in 0..3 {
+                let eq = cr[p] == Row::Eq || fr[p] == Row::Eq;
+                let dirty = if moved {
+                    eq || (p == 0 && (bound(&cr) || bound(&fr)))
+                } else {
+                    cr[p] != fr[p] || (p == 0 && bound_changed)
+                };
+                if dirty && self.lr.pos[base + p] == NONE {
+                    self.lr.pos[base + p] = self.lr.dirty.len();
+                    self.lr.dirty.push(DirtyRow {
+                        u: base + p,
+                        ..Default::default()
+                    });
+                    self.lr.cap_valid = false;
+                }
+            }
+        }
+        self.lr.dirty.len() <= max
+    }
+
+    /// Impulse triplet of current contact `k` made by unknowns `y`
+    /// (unified space): `Eq` rows their own, a bound row `c` times the
+    /// normal's, the others none.
+    fn lr_impulse_cur(&self, k: usize, y: &dyn Fn(usize) -> f64) -> [f64; 3] {
+        let u = self.lr.cur_u[k];
+        let rows = &self.rows[k];
+        [0, 1, 2].map(|q| match rows[q] {
+            Row::Eq => y(u + q),
+            Row::Bound(c) => c * y(u),
+            Row::Off | Row::Pending => 0.0,
+        })
+    }
+
+    fn lr_impulse_fact(&self, k0: usize, y: &dyn Fn(usize) -> f64) -> [f64; 3] {
+        let rows = &self.fact_rows[k0];
+        [0, 1, 2].map(|q| match rows[q] {
+            Row::Eq => y(3 * k0 + q),
+            Row::Bound(c) => c * y(3 * k0),
+            Row::Off | Row::Pending => 0.0,
+        })
+    }
+
+    /// Row `u` (unified) of the current operator `A` applied to `y`.
+    fn lr_row_cur(&self, u: usize, y: &dyn Fn(usize) -> f64) -> f64 {
+        let k = self.lr.u_cur[u / 3];
+        let p = u % 3;
+        if k == NONE || self.rows[k][p] != Row::Eq {
+            return y(u);
+        }
+        let mut acc = 0.0;
+        for (i, jk) in &self.jac[k] {
+            if *i == NONE {
+                continue;
+            }
+            let mut dq = [0.0; 3];
+            for &l in &self.body_list[self.body_start[*i]..self.body_start[*i + 1]] {
+                let l = l as usize;
+                let jl = &self.jac[l].iter().find(|s| s.0 == *i).expect("listed").1;
+                let g = super::spread(jl, self.lr_impulse_cur(l, y));
+                for c in 0..3 {
+                    dq[c] += g[c];
+                }
+            }
+            let pm = self.pm[*i];
+            acc += (jk[p][0] * dq[0] + jk[p][1] * dq[1]) * pm[0] + jk[p][2] * dq[2] * pm[1];
+        }
+        acc / self.gdt + self.eps * y(u)
+    }
+
+    /// Row `u` (unified) of the factor's operator `A0` (its statuses and
+    /// Jacobians, its bound rows) applied to `y`.
+    fn lr_row_fact(&self, u: usize, y: &dyn Fn(usize) -> f64) -> f64 {
+        let k0 = u / 3;
+        let p = u % 3;
+        if k0 >= self.keys.len() || self.fact_rows[k0][p] != Row::Eq {
+            return y(u);
+        }
+        let mut acc = 0.0;
+        for (i, jk) in &self.fact_jac[k0] {
+            if *i == NONE {
+                continue;
+            }
+            let mut dq = [0.0; 3];
+            let list = &self.fact_body_list[self.fact_body_start[*i]..self.fact_body_start[*i + 1]];
+            for &l in list {
+                let l = l as usize;
+                let jl = &self.fact_jac[l]
+                    .iter()
+                    .find(|s| s.0 == *i)
+                    .expect("listed")
+                    .1;
+                let g = super::spread(jl, self.lr_impulse_fact(l, y));
+                for c in 0..3 {
+                    dq[c] += g[c];
+                }
+            }
+            let pm = self.pm[*i];
+            acc += (jk[p][0] * dq[0] + jk[p][1] * dq[1]) * pm[0] + jk[p][2] * dq[2] * pm[1];
+        }
+        acc / self.gdt + self.eps * y(u)
+    }
+
+    /// Column `u` of the current operator, sparse: the rows of the contacts
+    /// that share a moving body with `u`'s contact (and `u` itself).
+    fn lr_column_cur(&self, u: usize) -> Vec<(usize, f64)> {
+        let unit = |v: usize| if v == u { 1.0 } else { 0.0 };
+        let mut rows: Vec<usize> = vec![u];
+        let k = self.lr.u_cur[u / 3];
+        if k != NONE {
+            for (i, _) in &self.jac[k] {
+                if *i == NONE {
+                    continue;
+                }
+                for &l in &self.body_list[self.body_start[*i]..self.body_start[*i + 1]] {
+                    let b = self.lr.cur_u[l as usize];
+                    rows.extend([b, b + 1, b + 2]);
+                }
+            }
+        }
+        rows.sort_unstable();
+        rows.dedup();
+        rows.into_iter()
+            .map(|v| (v, self.lr_row_cur(v, &unit)))
+            .filter(|&(_, a)| a != 0.0)
+            .collect()
+    }
+
+    /// `A0⁻¹` on the unified space: the factor on its rows, the identity on
+    /// the rows of contacts it lacks.
+    fn lr_a0_solve(&mut self, x: &mut [f64]) {
+        let n0 = self.lr.n0;
+        self.precondition_factor(&mut x[..n0]);
+        self.lr.solves += 1;
+    }
+
+    /// Row `u` of `A − A0`, sparse: the columns of the contacts that share
+    /// a moving body with `u`'s contact, now or in the factor.
+    fn lr_diff_row(&self, u: usize) -> Vec<(usize, f64)> {
+        let mut cols: Vec<usize> = vec![u];
+        let k = self.lr.u_cur[u / 3];
+        if k != NONE {
+            for (i, _) in &self.jac[k] {
+                if *i != NONE {
+                    for &l in &self.body_list[self.body_start[*i]..self.body_start[*i + 1]] {
+                        let b = self.lr.cur_u[l as usize];
+                        cols.extend([b, b + 1, b + 2]);
+                    }
+                }
+            }
+        }
+        let k0 = u / 3;
+        if k0 < self.keys.len() {
+            for (i, _) in &self.fact_jac[k0] {
+                if *i != NONE {
+                    let list = &self.fact_body_list
+                        [self.fact_body_start[*i]..self.fact_body_start[*i + 1]];
+                    for &l in list {
+                        let b = 3 * l as usize;
+                        cols.extend([b, b + 1, b + 2]);
+                    }
+                }
+            }
+        }
+        cols.sort_unstable();
+        cols.dedup();
+        cols.into_iter()
+            .filter_map(|v| {
+                let unit = |w: usize| if w == v { 1.0 } else { 0.0 };
+                let a = self.lr_row_cur(u, &unit) - self.lr_row_fact(u, &unit);
+                (a != 0.0).then_some((v, a))
+            })
+            .collect()
+    }
+
+    /// Brings every dirty row's columns up to date (the solves they need in
+    /// one multi-column pass over the factor) and factorizes the
+    /// capacitance matrix.
+    fn lr_prepare(&mut self) -> Result<(), ()> {
+        let n = 3 * self.lr.u_cur.len();
+        let n0 = self.lr.n0;
+        let m = self.lr.dirty.len();
+        let mut changed = !self.lr.cap_valid;
+        // (dirty index, whether it is the `ze` column) of each solve.
+        let mut jobs: Vec<(usize, bool)> = Vec::new();
+        for j in 0..m {
+            let u = self.lr.dirty[j].u;
+            if self.lr.dirty[j].ze.is_empty() {
+                let mut ze = vec![0.0; n];
+                ze[u] = 1.0;
+                self.lr.dirty[j].ze = ze;
+                if u < n0 {
+                    jobs.push((j, true));
+                }
+                changed = true;
+            }
+            let col = self.lr_column_cur(u);
+            if col != self.lr.dirty[j].col || self.lr.dirty[j].za.is_empty() {
+                // A unit column (a row that is no equation now and feeds no
+                // bound row): `A0⁻¹ (A e_u)` is `A0⁻¹ e_u`.
+                let unit = col.len() == 1 && col[0] == (u, 1.0);
+                let mut za = vec![0.0; n];
+                for &(v, a) in &col {
+                    za[v] = a;
+                }
+                self.lr.dirty[j].za = za;
+                self.lr.dirty[j].za_is_ze = unit;
+                if !unit && col.iter().any(|&(v, _)| v < n0) {
+                    jobs.push((j, false));
+                }
+                self.lr.dirty[j].col = col;
+                changed = true;
+            }
+        }
+        if !jobs.is_empty() {
+            let k = jobs.len();
+            let mut buf = std::mem::take(&mut self.lr.buf);
+            buf.clear();
+            buf.resize(k * n0, 0.0);
+            for (c, &(j, is_ze)) in jobs.iter().enumerate() {
+                let d = &self.lr.dirty[j];
+                let v = if is_ze { &d.ze } else { &d.za };
+                buf[c * n0..(c + 1) * n0].copy_from_slice(&v[..n0]);
+            }
+            self.precondition_factor_columns(&mut buf, k);
+            self.lr.solves += k as u32;
+            for (c, &(j, is_ze)) in jobs.iter().enumerate() {
+                let d = &mut self.lr.dirty[j];
+                let v = if is_ze { &mut d.ze } else { &mut d.za };
+                v[..n0].copy_from_slice(&buf[c * n0..(c + 1) * n0]);
+            }
+            self.lr.buf = buf;
+        }
+        for j in 0..m {
+            if self.lr.dirty[j].za_is_ze {
+                let d = &mut self.lr.dirty[j];
+                d.za.clone_from(&d.ze);
+            }
+        }
+        // Rebuilt when the dirty set or a column changed. (A row of `A` that
+        // changed while every column stayed would go unseen: the residual
+        // check of `Newton::lr_refined` catches any such inexact solve.)
+        if !changed {
+            return Ok(());
+        }
+        let xrow: Vec<Vec<(usize, f64)>> = (0..m)
+            .map(|j| self.lr_diff_row(self.lr.dirty[j].u))
+            .collect();
+        let at = |row: &[(usize, f64)], v: usize| {
+            row.binary_search_by_key(&v, |e| e.0)
+                .map_or(0.0, |i| row[i].1)
+        };
+        let dot = |row: &[(usize, f64)], z: &[f64]| row.iter().map(|&(c, x)| x * z[c]).sum::<f64>();
+        let d = &self.lr.dirty;
+        // With ZE = A0⁻¹ E, ZA = A0⁻¹ A E and K[j', j] = −(A − A0)[d', d]:
+        // ZY = ZA − E + ZE K, and C = I + Vᵀ [ZE ZY] has the blocks
+        //   [I + X ZE,  X ZA − X E + X ZE K]
+        //   [Eᵀ ZE,     Eᵀ ZA + Eᵀ ZE K    ].
+        let kmat = faer::Mat::<f64>::from_fn(m, m, |a, b| -at(&xrow[a], d[b].u));
+        let xe = faer::Mat::<f64>::from_fn(m, m, |a, b| dot(&xrow[a], &d[b].ze));
+        let xa = faer::Mat::<f64>::from_fn(m, m, |a, b| dot(&xrow[a], &d[b].za));
+        let xu = faer::Mat::<f64>::from_fn(m, m, |a, b| at(&xrow[a], d[b].u));
+        let ee = faer::Mat::<f64>::from_fn(m, m, |a, b| d[b].ze[d[a].u]);
+        let ea = faer::Mat::<f64>::from_fn(m, m, |a, b| d[b].za[d[a].u]);
+        let c12 = &xa - &xu + &xe * &kmat;
+        let c22 = &ea + &ee * &kmat;
+        let cap = faer::Mat::<f64>::from_fn(2 * m, 2 * m, |a, b| match (a < m, b < m) {
+            (true, true) => xe[(a, b)] + if a == b { 1.0 } else { 0.0 },
+            (true, false) => c12[(a, b - m)],
+            (false, true) => ee[(a - m, b)],
+            (false, false) => c22[(a - m, b - m)],
+        });
+        self.lr.kmat = Some(kmat);
+        self.lr.xrow = xrow;
+        self.lr.cap = Some(cap.partial_piv_lu());
+        self.lr.cap_valid = true;
+        Ok(())
+    }
+
+    /// `x ← A⁻¹ x` (current row order) by the corrected factor.
+    pub(super) fn lr_solve(&mut self, x: &mut [f64]) -> Result<(), ()> {
+        self.lr_prepare()?;
+        let n = 3 * self.lr.u_cur.len();
+        let m = self.lr.dirty.len();
+        let mut y = std::mem::take(&mut self.lr.y);
+        y.clear();
+        y.resize(n, 0.0);
+        for (k, &u) in self.lr.cur_u.iter().enumerate() {
+            y[u..u + 3].copy_from_slice(&x[3 * k..3 * k + 3]);
+        }
+        self.lr_a0_solve(&mut y);
+        if m > 0 {
+            let w = faer::Mat::<f64>::from_fn(2 * m, 1, |a, _| {
+                if a < m {
+                    self.lr.xrow[a].iter().map(|&(c, x)| x * y[c]).sum::<f64>()
+                } else {
+                    y[self.lr.dirty[a - m].u]
+                }
+            });
+            let cap = self.lr.cap.as_ref().ok_or(())?;
+            let alpha = faer::linalg::solvers::Solve::solve(cap, &w);
+            // x = y − ZE α1 − ZY α2 = y − ZE (α1 + K α2) − ZA α2 + E α2,
+            // with ZA = ZE on the rows that are no equation now.
+            let a2 = faer::Mat::<f64>::from_fn(m, 1, |j, _| alpha[(m + j, 0)]);
+            let ka2 = self.lr.kmat.as_ref().ok_or(())? * &a2;
+            for j in 0..m {
+                let dj = &self.lr.dirty[j];
+                let a2j = a2[(j, 0)];
+                let mut be = alpha[(j, 0)] + ka2[(j, 0)];
+                if dj.za_is_ze {
+                    be += a2j;
+                } else if a2j != 0.0 {
+                    for (yi, zi) in y.iter_mut().zip(&dj.za) {
+                        *yi -= a2j * zi;
+                    }
+                }
+                if be != 0.0 {
+                    for (yi, zi) in y.iter_mut().zip(&dj.ze) {
+                        *yi -= be * zi;
+                    }
+                }
+                y[dj.u] += a2j;
+            }
+        }
+        for (k, &u) in self.lr.cur_u.iter().enumerate() {
+            x[3 * k..3 * k + 3].copy_from_slice(&y[u..u + 3]);
+        }
+        self.lr.y = y;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::{Newton, Row, SolveParams};
+    use crate::bed::Bed;
+    use crate::cd::{NewtonReport, Solver};
+    use crate::scene::{Method, Scene, SubstrateKind};
+
+    /// A triangular pile on the floor (rows of 8, 7, 6 disks in contact),
+    /// and the Newton workspace of its first step, factorized.
+    fn pile() -> (Solver, Newton) {
+        let mut s = Scene::default();
+        s.method = Method::Cd;
+        s.theta_c_deg = 40.0;
+        s.substrate.kind = SubstrateKind::Floor;
+        s.box_.width_d = 12.0;
+        let d = s.diameter();
+        let mut bed = Bed::new(&s);
+        let h = 3f64.sqrt() / 2.0;
+        for (row, n) in [8, 7, 6].into_iter().enumerate() {
+            for i in 0..n {
+                let x = 1.0 + i as f64 + 0.5 * row as f64;
+                bed.push(
+                    glam::DVec2::new(x * d, (0.5 + h * row as f64) * d),
+                    s.radius(),
+                );
+            }
+        }
+        let mut solver = Solver::new(&s, &bed);
+        solver.sync_bodies(&bed);
+        solver.detect(&bed);
+        solver.prepare();
+        solver.free_velocities(&bed);
+        solver.vf.clone_from(&solver.v);
+        solver.wf.clone_from(&solver.omega);
+        solver.warm_start();
+        solver.targets();
+        solver.frictions();
+        let mut nw = Newton {
+            eps: solver.params.regularization,
+            gdt: solver.params.gravity * solver.params.dt,
+            ..Default::default()
+        };
+        nw.setup(&solver, solver.params.impulse_scale);
+        nw.map_to_factor();
+        (solver, nw)
+    }
+
+    fn rhs(n: usize, seed: u64) -> Vec<f64> {
+        (0..n)
+            .map(|i| ((i as u64 * 2654435761 + seed * 97) % 1000) as f64 / 500.0 - 1.0)
+            .collect()
+    }
+
+    /// `b = A x` for a known `x`: a right-hand side in the range of the
+    /// system, as Newton's are (a random one has components along the
+    /// self-stresses, where `A` is only `ε`, and no solver does better than
+    /// `1e-16 / ε` of it).
+    fn consistent(nw: &mut Newton, seed: u64) -> Vec<f64> {
+        let n = 3 * nw.jac.len();
+        let mut b = vec![0.0; n];
+        nw.apply(&rhs(n, seed), &mut b);
+        b
+    }
+
+    fn residual(nw: &mut Newton, x: &[f64], b: &[f64]) -> f64 {
+        let mut ax = vec![0.0; x.len()];
+        nw.apply(x, &mut ax);
+        ax.iter()
+            .zip(b)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max)
+    }
+
+    /// After status changes of every kind and a moved contact, the factor
+    /// of the first system corrected by the low-rank update solves the new
+    /// system as a factorization of it does.
+    #[test]
+    fn the_corrected_factor_solves_what_a_new_factor_solves() {
+        let (_solver, mut nw) = pile();
+        let n = 3 * nw.jac.len();
+        let sp = SolveParams {
+            dirty_max: 1000,
+            tol: 1e-13,
+        };
+        let mut rep = NewtonReport::default();
+        let mut x = rhs(n, 1);
+        nw.solve(&mut x, &sp, &mut rep).unwrap();
+        assert_eq!(rep.factorizations, 1);
+        assert!(nw.jac.len() > 30, "{} contacts", nw.jac.len());
+        // Status changes: an equation released, one rolling at its bound, a
+        // contact opened, and a moved contact (its normal turned).
+        let eq: Vec<usize> = (0..nw.rows.len())
+            .filter(|&k| nw.rows[k][2] == Row::Eq)
+            .collect();
+        assert!(eq.len() > 10);
+        nw.rows[eq[2]][2] = Row::Bound(0.8);
+        nw.rows[eq[5]][1] = Row::Off;
+        nw.rows[eq[8]] = [Row::Off; 3];
+        let k = eq[10];
+        for side in &mut nw.jac[k] {
+            side.1[0][0] *= 1.01;
+            side.1[0][1] *= 0.99;
+        }
+        nw.lr_map();
+        assert!(nw.lr_mark(sp.dirty_max));
+        assert!(nw.lr.dirty.len() >= 6, "{} dirty rows", nw.lr.dirty.len());
+        let b = consistent(&mut nw, 2);
+        let bn = b.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let mut corrected = b.clone();
+        nw.lr_solve(&mut corrected).unwrap();
+        // Before refinement: the update itself is the inverse, to the
+        // digits the Woodbury formula keeps around a factor of conditioning
+        // 1/ε (measured 6e-7 of b for a bound row, 4e-10 for a moved
+        // contact).
+        let r = residual(&mut nw, &corrected, &b);
+        assert!(r <= 1e-5 * bn, "unrefined residual {r}");
+        let mut refined = b.clone();
+        assert!(nw.lr_refined(&mut refined, 1e-12 * bn).unwrap());
+        let r = residual(&mut nw, &refined, &b);
+        assert!(r <= 1e-12 * bn, "refined residual {r}");
+        // A new factorization of the changed system gives the same solution.
+        let f = rep.factorizations;
+        nw.has_factor = false;
+        let mut direct = b.clone();
+        nw.solve(&mut direct, &sp, &mut rep).unwrap();
+        assert_eq!(rep.factorizations, f + 1);
+        let xn = direct.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let diff = direct
+            .iter()
+            .zip(&refined)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(diff <= 1e-6 * xn, "solutions differ by {diff} (|x| {xn})");
+    }
+
+    /// With no change, nothing is dirty and a solve is one pass over the
+    /// factor; past `dirty_max` changed rows the system is factorized anew.
+    #[test]
+    fn an_unchanged_system_reuses_the_factor_and_a_changed_one_past_the_cap_refactors() {
+        let (_solver, mut nw) = pile();
+        let sp = SolveParams {
+            dirty_max: 3,
+            tol: 1e-13,
+        };
+        let mut rep = NewtonReport::default();
+        let mut x = consistent(&mut nw, 3);
+        nw.solve(&mut x, &sp, &mut rep).unwrap();
+        let mut y = consistent(&mut nw, 4);
+        nw.solve(&mut y, &sp, &mut rep).unwrap();
+        assert_eq!((rep.factorizations, nw.lr.dirty.len()), (1, 0));
+        for k in 0..4 {
+            nw.rows[k] = [Row::Off; 3];
+        }
+        let b = consistent(&mut nw, 5);
+        let mut z = b.clone();
+        nw.solve(&mut z, &sp, &mut rep).unwrap();
+        assert_eq!(rep.factorizations, 2, "past the cap: a new factor");
+        let bn = b.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        assert!(residual(&mut nw, &z, &b) <= 1e-9 * bn);
+    }
+}
