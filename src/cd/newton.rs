@@ -1010,9 +1010,11 @@ impl Newton {
 
     /// `x ← A⁻¹ x` by the corrected factor with iterative refinement (the
     /// Woodbury formula loses digits around a nearly singular factor):
-    /// up to three corrections `x += A⁻¹ (b − A x)` until the residual is at
-    /// most `tol` (or 1e-12 of `b`). Returns `false`, with `x` restored to
-    /// `b`, if it did not get there (factorize).
+    /// corrections `x += A⁻¹ (b − A x)` until the residual is at most
+    /// `tol` (or 1e-12 of `b`), checked after each of the first three (the
+    /// numbers in docs/bench/solvers.* were made with this loop, which also
+    /// computes a fourth correction it does not check). Returns `false`,
+    /// with `x` restored to `b`, if it did not get there (factorize).
     fn lr_refined(&mut self, x: &mut [f64], tol: f64) -> Result<bool, ()> {
         let mut b = std::mem::take(&mut self.rhs);
         b.clear();
@@ -1023,7 +1025,7 @@ impl Newton {
         let mut r = std::mem::take(&mut self.resid);
         r.resize(x.len(), 0.0);
         let mut ok = false;
-        for correction in 0..=3 {
+        for _ in 0..4 {
             self.apply(x, &mut r);
             let mut worst: f64 = 0.0;
             for (ri, bi) in r.iter_mut().zip(&b) {
@@ -1037,9 +1039,6 @@ impl Newton {
             }
             if worst <= tol {
                 ok = true;
-                break;
-            }
-            if correction == 3 {
                 break;
             }
             self.lr_solve(&mut r)?;

@@ -24,6 +24,15 @@
 
 use super::{Jac, NONE, Newton, Row};
 
+/// One of the two operators, `A` (current) or `A0` (the factor's).
+struct Op<'a> {
+    jac: &'a [[(usize, Jac); 2]],
+    start: &'a [usize],
+    list: &'a [u32],
+    rows: &'a [[Row; 3]],
+    base: &'a dyn Fn(usize) -> usize,
+}
+
 /// Cached columns of one dirty row (index space of [`Newton::lr_unified`]).
 #[derive(Clone, Default)]
 pub(super) struct DirtyRow {
@@ -155,45 +164,32 @@ impl Newton {
         self.lr.dirty.len() <= max
     }
 
-    /// Impulse triplet of current contact `k` made by unknowns `y`
-    /// (unified space): `Eq` rows their own, a bound row `c` times the
-    /// normal's, the others none.
-    fn lr_impulse_cur(&self, k: usize, y: &dyn Fn(usize) -> f64) -> [f64; 3] {
-        let u = self.lr.cur_u[k];
-        let rows = &self.rows[k];
-        [0, 1, 2].map(|q| match rows[q] {
-            Row::Eq => y(u + q),
-            Row::Bound(c) => c * y(u),
-            Row::Off | Row::Pending => 0.0,
-        })
-    }
-
-    fn lr_impulse_fact(&self, k0: usize, y: &dyn Fn(usize) -> f64) -> [f64; 3] {
-        let rows = &self.fact_rows[k0];
-        [0, 1, 2].map(|q| match rows[q] {
-            Row::Eq => y(3 * k0 + q),
-            Row::Bound(c) => c * y(3 * k0),
-            Row::Off | Row::Pending => 0.0,
-        })
-    }
-
-    /// Row `u` (unified) of the current operator `A` applied to `y`.
-    fn lr_row_cur(&self, u: usize, y: &dyn Fn(usize) -> f64) -> f64 {
-        let k = self.lr.u_cur[u / 3];
-        let p = u % 3;
-        if k == NONE || self.rows[k][p] != Row::Eq {
+    /// Row `p` of contact `k` of an operator (`A` or `A0`: its Jacobians,
+    /// body lists and statuses; `base(l)` the unified row of contact `l`'s
+    /// normal) applied to `y`: on an `Eq` row `W + εI` applied to the
+    /// impulses the unknowns make (`Eq` rows their own, a bound row `c`
+    /// times the normal's), else the identity.
+    fn lr_row(&self, op: &Op, k: usize, p: usize, y: &dyn Fn(usize) -> f64) -> f64 {
+        let u = (op.base)(k) + p;
+        if op.rows[k][p] != Row::Eq {
             return y(u);
         }
         let mut acc = 0.0;
-        for (i, jk) in &self.jac[k] {
+        for (i, jk) in &op.jac[k] {
             if *i == NONE {
                 continue;
             }
             let mut dq = [0.0; 3];
-            for &l in &self.body_list[self.body_start[*i]..self.body_start[*i + 1]] {
+            for &l in &op.list[op.start[*i]..op.start[*i + 1]] {
                 let l = l as usize;
-                let jl = &self.jac[l].iter().find(|s| s.0 == *i).expect("listed").1;
-                let g = super::spread(jl, self.lr_impulse_cur(l, y));
+                let jl = &op.jac[l].iter().find(|s| s.0 == *i).expect("listed").1;
+                let b = (op.base)(l);
+                let imp = [0, 1, 2].map(|q| match op.rows[l][q] {
+                    Row::Eq => y(b + q),
+                    Row::Bound(c) => c * y(b),
+                    Row::Off | Row::Pending => 0.0,
+                });
+                let g = super::spread(jl, imp);
                 for c in 0..3 {
                     dq[c] += g[c];
                 }
@@ -202,39 +198,41 @@ impl Newton {
             acc += (jk[p][0] * dq[0] + jk[p][1] * dq[1]) * pm[0] + jk[p][2] * dq[2] * pm[1];
         }
         acc / self.gdt + self.eps * y(u)
+    }
+
+    /// Row `u` (unified) of the current operator `A` applied to `y`.
+    fn lr_row_cur(&self, u: usize, y: &dyn Fn(usize) -> f64) -> f64 {
+        let k = self.lr.u_cur[u / 3];
+        if k == NONE {
+            return y(u);
+        }
+        let base = |l: usize| self.lr.cur_u[l];
+        let op = Op {
+            jac: &self.jac,
+            start: &self.body_start,
+            list: &self.body_list,
+            rows: &self.rows,
+            base: &base,
+        };
+        self.lr_row(&op, k, u % 3, y)
     }
 
     /// Row `u` (unified) of the factor's operator `A0` (its statuses and
     /// Jacobians, its bound rows) applied to `y`.
     fn lr_row_fact(&self, u: usize, y: &dyn Fn(usize) -> f64) -> f64 {
         let k0 = u / 3;
-        let p = u % 3;
-        if k0 >= self.keys.len() || self.fact_rows[k0][p] != Row::Eq {
+        if k0 >= self.keys.len() {
             return y(u);
         }
-        let mut acc = 0.0;
-        for (i, jk) in &self.fact_jac[k0] {
-            if *i == NONE {
-                continue;
-            }
-            let mut dq = [0.0; 3];
-            let list = &self.fact_body_list[self.fact_body_start[*i]..self.fact_body_start[*i + 1]];
-            for &l in list {
-                let l = l as usize;
-                let jl = &self.fact_jac[l]
-                    .iter()
-                    .find(|s| s.0 == *i)
-                    .expect("listed")
-                    .1;
-                let g = super::spread(jl, self.lr_impulse_fact(l, y));
-                for c in 0..3 {
-                    dq[c] += g[c];
-                }
-            }
-            let pm = self.pm[*i];
-            acc += (jk[p][0] * dq[0] + jk[p][1] * dq[1]) * pm[0] + jk[p][2] * dq[2] * pm[1];
-        }
-        acc / self.gdt + self.eps * y(u)
+        let base = |l: usize| 3 * l;
+        let op = Op {
+            jac: &self.fact_jac,
+            start: &self.fact_body_start,
+            list: &self.fact_body_list,
+            rows: &self.fact_rows,
+            base: &base,
+        };
+        self.lr_row(&op, k0, u % 3, y)
     }
 
     /// Column `u` of the current operator, sparse: the rows of the contacts
