@@ -419,42 +419,18 @@ impl Newton {
     /// rows `W + εI` applied to the impulses the unknowns make (a bound row
     /// `c` times its normal row's), the identity on the other rows.
     fn apply(&mut self, x: &[f64], y: &mut [f64]) {
-        let rt = |rows: &[Row; 3], k: usize| {
-            let mut r = [0.0; 3];
-            for q in 0..3 {
-                r[q] = match rows[q] {
-                    Row::Eq => x[3 * k + q],
-                    Row::Bound(c) => c * x[3 * k],
-                    Row::Off | Row::Pending => 0.0,
-                };
-            }
-            r
-        };
-        self.dq.clear();
-        self.dq.resize(self.pm.len(), [0.0; 3]);
-        for (k, sides) in self.jac.iter().enumerate() {
-            let r = rt(&self.rows[k], k);
-            for (i, j) in sides {
-                if *i != NONE {
-                    let g = spread(j, r);
-                    let pm = self.pm[*i];
-                    let d = &mut self.dq[*i];
-                    d[0] += g[0] * pm[0];
-                    d[1] += g[1] * pm[0];
-                    d[2] += g[2] * pm[1];
-                }
-            }
-        }
-        for (k, sides) in self.jac.iter().enumerate() {
-            let mut acc = [0.0; 3];
-            for (i, j) in sides {
-                if *i != NONE {
-                    let v = gather(j, self.dq[*i]);
-                    for p in 0..3 {
-                        acc[p] += v[p];
-                    }
-                }
-            }
+        let mut dq = std::mem::take(&mut self.dq);
+        dq.clear();
+        dq.resize(self.pm.len(), [0.0; 3]);
+        self.push_impulses(&mut dq, |k| {
+            [0, 1, 2].map(|q| match self.rows[k][q] {
+                Row::Eq => x[3 * k + q],
+                Row::Bound(c) => c * x[3 * k],
+                Row::Off | Row::Pending => 0.0,
+            })
+        });
+        for k in 0..self.jac.len() {
+            let acc = self.row_velocity(k, &dq);
             for p in 0..3 {
                 let idx = 3 * k + p;
                 y[idx] = if self.rows[k][p] == Row::Eq {
@@ -464,6 +440,7 @@ impl Newton {
                 };
             }
         }
+        self.dq = dq;
     }
 }
 
@@ -648,31 +625,47 @@ impl Newton {
     /// Body velocities of the current impulses, `q = qf + M⁻¹ Hᵀ R`, and
     /// the scaled local velocities `U = H q / (g dt)`.
     fn velocities(&mut self, gdt: f64) {
-        self.q.clone_from(&self.qf);
-        for (sides, r) in self.jac.iter().zip(&self.r) {
+        let mut q = std::mem::take(&mut self.q);
+        q.clone_from(&self.qf);
+        self.push_impulses(&mut q, |k| self.r[k]);
+        for k in 0..self.jac.len() {
+            let acc = self.row_velocity(k, &q);
+            self.u[k] = [acc[0] / gdt, acc[1] / gdt, acc[2] / gdt];
+        }
+        self.q = q;
+    }
+
+    /// `q += M⁻¹ Hᵀ R` for the impulses `imp(k)` of the contacts: the one
+    /// place impulses reach the bodies.
+    fn push_impulses(&self, q: &mut [[f64; 3]], imp: impl Fn(usize) -> [f64; 3]) {
+        for (k, sides) in self.jac.iter().enumerate() {
+            let r = imp(k);
             for (i, j) in sides {
                 if *i != NONE {
-                    let g = spread(j, *r);
+                    let g = spread(j, r);
                     let pm = self.pm[*i];
-                    let q = &mut self.q[*i];
-                    q[0] += g[0] * pm[0];
-                    q[1] += g[1] * pm[0];
-                    q[2] += g[2] * pm[1];
+                    let qi = &mut q[*i];
+                    qi[0] += g[0] * pm[0];
+                    qi[1] += g[1] * pm[0];
+                    qi[2] += g[2] * pm[1];
                 }
             }
         }
-        for (sides, u) in self.jac.iter().zip(self.u.iter_mut()) {
-            let mut acc = [0.0; 3];
-            for (i, j) in sides {
-                if *i != NONE {
-                    let v = gather(j, self.q[*i]);
-                    for p in 0..3 {
-                        acc[p] += v[p];
-                    }
+    }
+
+    /// `H q` on contact `k`'s rows: the one place body velocities reach a
+    /// contact.
+    fn row_velocity(&self, k: usize, q: &[[f64; 3]]) -> [f64; 3] {
+        let mut acc = [0.0; 3];
+        for (i, j) in &self.jac[k] {
+            if *i != NONE {
+                let v = gather(j, q[*i]);
+                for p in 0..3 {
+                    acc[p] += v[p];
                 }
             }
-            *u = [acc[0] / gdt, acc[1] / gdt, acc[2] / gdt];
         }
+        acc
     }
 
     /// Numeric Cholesky factorization of `S`: `W + εI` on the `Eq` rows,
