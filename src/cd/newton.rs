@@ -59,7 +59,7 @@ use super::{Contact, NEWTON_GS_ROUNDS, NEWTON_GS_SWEEPS, Snapshot, Solver, StepS
 use crate::bed::Other;
 use crate::observer::ContactStatus;
 use crate::observer::Observer;
-use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
 use faer::sparse::linalg::cholesky::{
     CholeskySymbolicParams, LltRef, SymbolicCholesky, SymmetricOrdering,
@@ -111,7 +111,7 @@ pub struct NewtonReport {
     /// right-hand side (`lowrank.rs`: its columns, the iterate's solve and
     /// its refinement).
     pub factor_solves: u32,
-    /// Linear solves, direct or by GMRES.
+    /// Linear solves, with a corrected factor or a new one.
     pub solves: u32,
     /// Whether the symbolic analysis was redone (the contact list changed).
     pub symbolic: bool,
@@ -442,17 +442,13 @@ impl Newton {
         }
         self.dq = dq;
     }
-}
 
-impl Newton {
     /// `x ← A0⁻¹ x`, `A0` the system of the factor, in its own row order:
     /// the factor, then the Woodbury correction of its bound rows.
     fn precondition_factor(&mut self, x: &mut [f64]) {
         self.precondition_factor_columns(x, 1);
     }
-}
 
-impl Newton {
     /// Per-step state: Jacobians, body lists, free velocities, targets, the
     /// warm impulses and the initial statuses.
     fn setup(&mut self, s: &Solver, p: f64) {
@@ -609,10 +605,8 @@ impl Newton {
         .map_err(|_| ())?;
         self.l_values.clear();
         self.l_values.resize(symbolic.len_val(), 0.0);
-        let req = StackReq::any_of(&[
-            symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
-            symbolic.solve_in_place_scratch::<f64>(1, Par::Seq),
-        ]);
+        // Solves use `mem_multi`, sized by their number of columns.
+        let req = symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default());
         self.mem = Some(MemBuffer::try_new(req).map_err(|_| ())?);
         self.symbolic = Some(symbolic);
         self.has_factor = false;
