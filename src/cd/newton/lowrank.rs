@@ -33,7 +33,8 @@ struct Op<'a> {
     base: &'a dyn Fn(usize) -> usize,
 }
 
-/// Cached columns of one dirty row (index space of [`Newton::lr_unified`]).
+/// Cached columns of one dirty row (in the unified index space of
+/// `Newton::lr_map`).
 #[derive(Clone, Default)]
 pub(super) struct DirtyRow {
     pub(super) u: usize,
@@ -42,7 +43,7 @@ pub(super) struct DirtyRow {
     /// Column `u` of `A` (sparse) and `A0⁻¹` of it.
     col: Vec<(usize, f64)>,
     za: Vec<f64>,
-    /// Row `u` is no equation of `A`: `za` is `ze`.
+    /// Column `u` of `A` is the unit column: `za` is `ze`.
     za_is_ze: bool,
 }
 
@@ -64,10 +65,12 @@ pub(super) struct LowRank {
     /// dirty set and columns.
     cap: Option<faer::linalg::solvers::PartialPivLu<f64>>,
     cap_valid: bool,
-    /// Scratch vectors of the unified space.
+    /// Scratch vector of the unified space.
     y: Vec<f64>,
     /// `K[j', j] = −(A − A0)[d', d]` over the dirty rows.
     kmat: Option<faer::Mat<f64>>,
+    /// Solves with the factor so far (each column of a multi-column solve
+    /// counted).
     pub(super) solves: u32,
     /// Rows of `A − A0` at the dirty rows (sparse), and solve scratch.
     xrow: Vec<Vec<(usize, f64)>>,
