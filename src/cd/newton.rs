@@ -168,11 +168,10 @@ pub(super) struct Newton {
     /// and whether there is one for the current symbolic analysis.
     fact_rows: Vec<[Row; 3]>,
     has_factor: bool,
-    /// Keys of the current contacts; whether they are the factor's
-    /// (`keys`); else each one's index in the factor (or `NONE`).
+    /// Keys of the current contacts, and whether they are the factor's
+    /// (`keys`).
     cur_keys: Vec<u64>,
     same_keys: bool,
-    to_fact: Vec<usize>,
     /// Scratch: the residual of the refinement.
     resid: Vec<f64>,
     /// The factor's Jacobians and body lists (for its operator `A0`), and
@@ -529,27 +528,10 @@ impl Newton {
         }
     }
 
-    /// Maps the current contacts onto those of the factor (both lists are
-    /// sorted by key): `same_keys` if they are the same list, else each
-    /// current contact's index in the factor's list (or `NONE`).
+    /// Whether the current contacts are the factor's (`same_keys`); how
+    /// they map onto its rows otherwise is `lr_map`'s.
     fn map_to_factor(&mut self) {
         self.same_keys = self.symbolic.is_some() && self.keys == self.cur_keys;
-        if self.same_keys || self.symbolic.is_none() {
-            return;
-        }
-        self.to_fact.clear();
-        let mut j = 0;
-        for &key in &self.cur_keys {
-            while j < self.keys.len() && self.keys[j] < key {
-                j += 1;
-            }
-            self.to_fact
-                .push(if j < self.keys.len() && self.keys[j] == key {
-                    j
-                } else {
-                    NONE
-                });
-        }
     }
 
     /// The pattern of the lower triangle of `W` (3 rows per contact; a block

@@ -81,7 +81,8 @@ pub(super) struct LowRank {
 
 impl Newton {
     /// Unified index space for the current contacts: the factor's rows,
-    /// then 3 rows per current contact the factor lacks.
+    /// then 3 rows per current contact the factor lacks (both key lists are
+    /// sorted, so one merge matches them).
     pub(super) fn lr_map(&mut self) {
         let nf = self.keys.len();
         let lr = &mut self.lr;
@@ -90,8 +91,16 @@ impl Newton {
         lr.u_cur.clear();
         lr.u_cur.resize(nf, NONE);
         let mut extra = 0;
-        for k in 0..self.cur_keys.len() {
-            let k0 = if self.same_keys { k } else { self.to_fact[k] };
+        let mut j = 0;
+        for (k, &key) in self.cur_keys.iter().enumerate() {
+            while j < nf && self.keys[j] < key {
+                j += 1;
+            }
+            let k0 = if j < nf && self.keys[j] == key {
+                j
+            } else {
+                NONE
+            };
             if k0 != NONE {
                 lr.cur_u.push(3 * k0);
                 lr.u_cur[k0] = k;
