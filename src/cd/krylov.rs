@@ -20,7 +20,6 @@
 //! the normal impulse inside the step was tried and cost more (docs/physics.md).
 
 use super::{Contact, Solver};
-use crate::bed::Other;
 use crate::observer::ContactStatus;
 use glam::DVec2;
 
@@ -55,17 +54,7 @@ impl Solver {
     /// Local velocity change at each contact of the body changes in `dv`.
     fn gather(&self, mask: &[[bool; 3]], out: &mut [[f64; 3]]) {
         for ((c, m), o) in self.contacts.iter().zip(mask).zip(out.iter_mut()) {
-            let a = c.a as usize;
-            let (vb, wb) = match c.b {
-                Other::Body(j) => (self.dv[j], self.dw[j]),
-                Other::Floor => (DVec2::ZERO, 0.0),
-            };
-            let d = self.dv[a] - vb;
-            let u = [
-                d.dot(c.n),
-                d.dot(c.t) + c.ra * self.dw[a] + c.rb * wb,
-                self.dw[a] - wb,
-            ];
+            let u = super::local_velocity(c, &self.dv, &self.dw);
             for k in 0..3 {
                 o[k] = if m[k] { u[k] } else { 0.0 };
             }

@@ -55,7 +55,7 @@
 
 mod lowrank;
 
-use super::{Contact, NEWTON_GS_ROUNDS, NEWTON_GS_SWEEPS, Snapshot, Solver, StepStats, law::Law};
+use super::{Contact, Snapshot, Solver, StepStats, law::Law};
 use crate::bed::Other;
 use crate::observer::ContactStatus;
 use crate::observer::Observer;
@@ -190,15 +190,6 @@ pub(super) struct Newton {
 
 const NONE: usize = usize::MAX;
 
-/// Status tolerance (scaled units: g dt, m g dt): a multiplier must have
-/// the wrong sign by more than this to release a row, far below the law
-/// tolerance, so rounding cannot flip a status back and forth.
-const FLIP: f64 = 1e-11;
-
-/// Iterations after which a step releases one row at a time (see
-/// `Newton::release`).
-const SINGLE_RELEASE_AFTER: u32 = 4;
-
 impl Solver {
     /// Whether every contact law already holds for the warm-started impulses
     /// (the exact quiescence check: one residual pass, no iteration).
@@ -207,7 +198,7 @@ impl Solver {
     }
 
     /// One step by the Newton solver: Newton, then up to
-    /// [`NEWTON_GS_ROUNDS`] rounds of Gauss–Seidel sweeps and Newton again,
+    /// `CdParams::newton_gs_rounds` rounds of Gauss–Seidel sweeps and Newton again,
     /// then the counted fallback to a full Gauss–Seidel solve from the warm
     /// start. Fills the Newton counters of `out`; returns what
     /// [`Solver::solve`] returns for the solve that ended the step.
@@ -221,14 +212,14 @@ impl Solver {
         let mut warm = Snapshot::default();
         warm.take(0.0, &self.v, &self.omega, &self.contacts);
         let mut converged = false;
-        for round in 0..=NEWTON_GS_ROUNDS {
+        for round in 0..=self.params.newton_gs_rounds {
             if round > 0 {
                 // Globalisation: where the active set cycles (a
                 // disk landing on one that rolls at its bound), a
                 // few Gauss–Seidel sweeps, whose local solves are
                 // exact per contact, correct the statuses; Newton
                 // starts again from there.
-                let (sw, _, _) = self.solve_capped(radius, NEWTON_GS_SWEEPS, obs);
+                let (sw, _, _) = self.solve_capped(radius, self.params.newton_gs_sweeps, obs);
                 out.sweeps += sw;
                 out.visits += self.visits;
                 out.cg_solves += self.cg.0;
@@ -270,7 +261,7 @@ impl Solver {
         let p = self.params.impulse_scale;
         let law = self.params.law;
         let mut nw = std::mem::take(&mut self.newton);
-        let lin_tol = 1e-3 * self.params.law_tolerance;
+        let lin_tol = self.params.newton_linear_share * self.params.law_tolerance;
         let eps = self.params.regularization;
         nw.eps = eps;
         nw.gdt = gdt;
@@ -294,7 +285,7 @@ impl Solver {
                 break;
             };
             nw.velocities(gdt);
-            let mut changes = nw.block(&law, step);
+            let mut changes = nw.block(&law, step, self.params.newton_at_bound);
             let blocked_at_once = changes > 0 && step <= 0.0;
             // A row released at a minimiser still biased by the proximal
             // term (residual above `lin_tol`) may be blocked again at once
@@ -306,7 +297,11 @@ impl Solver {
                 // All wrong-sign rows at once while that converges; one at a
                 // time (the most violated) once it may be cycling: the
                 // classical primal active-set rule.
-                changes = nw.release(eps, it > SINGLE_RELEASE_AFTER);
+                changes = nw.release(
+                    eps,
+                    self.params.newton_flip,
+                    it > self.params.newton_single_release_after,
+                );
             }
             if !biased {
                 stalled = false;
@@ -1025,19 +1020,18 @@ impl Newton {
 
     /// After a partial step: the rows that reached a bound join it (a
     /// normal impulse at zero opens its contact). Returns how many.
-    fn block(&mut self, law: &Law, step: f64) -> u32 {
+    fn block(&mut self, law: &Law, step: f64, at_bound: f64) -> u32 {
         if step >= 1.0 {
             return 0;
         }
         let mut changes = 0;
-        let tiny = 1e-13;
         for k in 0..self.rows.len() {
             if self.rows[k][0] != Row::Eq {
                 continue;
             }
             let r = self.r[k];
             let d = [self.x[3 * k], self.x[3 * k + 1], self.x[3 * k + 2]];
-            if r[0] <= tiny && d[0] < 0.0 {
+            if r[0] <= at_bound && d[0] < 0.0 {
                 self.rows[k] = [Row::Off; 3];
                 self.r[k] = [0.0; 3];
                 changes += 1;
@@ -1051,7 +1045,7 @@ impl Newton {
                 for s in [1.0, -1.0] {
                     let h0 = mu * r[0] - s * r[q];
                     let slope = mu * d[0] - s * d[q];
-                    if h0 <= tiny * (1.0 + mu * r[0]) && slope < 0.0 {
+                    if h0 <= at_bound * (1.0 + mu * r[0]) && slope < 0.0 {
                         self.rows[k][q] = Row::Bound(s * mu);
                         changes += 1;
                         break;
@@ -1068,7 +1062,7 @@ impl Newton {
     /// interpenetrate (its normal row alone; its friction rows are pending
     /// until it carries a normal impulse), a friction row at its bound whose
     /// velocity runs along its impulse. Returns how many.
-    fn release(&mut self, eps: f64, single: bool) -> u32 {
+    fn release(&mut self, eps: f64, flip: f64, single: bool) -> u32 {
         // (contact, row, violation) of the most violated row, for `single`.
         let mut worst: Option<(usize, usize, f64)> = None;
         let mut changes = 0;
@@ -1076,7 +1070,7 @@ impl Newton {
             let (r, u, t, rp) = (self.r[k], self.u[k], self.target[k], self.rprox[k]);
             if self.rows[k][0] == Row::Off {
                 let g = u[0] - t[0] + eps * (r[0] - rp[0]);
-                if g < -FLIP {
+                if g < -flip {
                     if single {
                         if worst.is_none_or(|w| -g > w.2) {
                             worst = Some((k, 0, -g));
@@ -1090,7 +1084,7 @@ impl Newton {
             }
             for q in 1..3 {
                 if let Row::Bound(c) = self.rows[k][q] {
-                    if c * u[q] > FLIP {
+                    if c * u[q] > flip {
                         if single {
                             if worst.is_none_or(|w| c * u[q] > w.2) {
                                 worst = Some((k, q, c * u[q]));

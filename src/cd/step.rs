@@ -1,0 +1,201 @@
+//! The stages of one time step, in order, and the motion they end with:
+//! free velocities, the solve, `x += dt v`, the gap projection.
+
+use super::diagnostics::StepStats;
+use super::{Solver, SolverKind};
+use crate::bed::{Bed, Other};
+use crate::observer::{CdStepView, ContactStatus, Observer};
+use glam::DVec2;
+impl Solver {
+    /// Advances the bed by one time step.
+    pub fn step<O: Observer>(&mut self, bed: &mut Bed, obs: &mut O) -> StepStats {
+        self.sync_bodies(bed);
+        self.detect(bed);
+        // The restitution target needs the impact velocity: the velocity at
+        // the start of the step, before gravity's increment (with the free
+        // velocity a disk resting on the floor "impacts" at g·dt every step
+        // and, with e > 0, jitters at e·g·dt for ever; granrec bench found it).
+        self.prepare();
+        self.free_velocities(bed);
+        self.vf.clone_from(&self.v);
+        self.wf.clone_from(&self.omega);
+        self.warm_start();
+        self.targets();
+        self.frictions();
+        let mut out = StepStats::default();
+        let (sweeps, residual, converged) = match self.params.solver {
+            SolverKind::Nlgs => self.solve(&bed.radius, obs),
+            SolverKind::Newton if self.quiescent() => {
+                out.quiescent = true;
+                (0, 0.0, true)
+            }
+            SolverKind::Newton => self.newton_step(&bed.radius, obs, &mut out),
+        };
+        let law_residual = self.law_residual() / (self.params.gravity * self.params.dt);
+        let (projection, lift) = self.integrate(bed);
+        self.store_impulses();
+        self.step_index += 1;
+        self.time += self.params.dt;
+        let (ke, vmax) = self.kinetic(bed);
+        // Gauss–Seidel work of the step: the solve's, plus Newton's rounds.
+        let gs = sweeps > 0;
+        let stats = StepStats {
+            sweeps: sweeps + out.sweeps,
+            visits: out.visits + if gs { self.visits } else { 0 },
+            cg_solves: out.cg_solves + if gs { self.cg.0 } else { 0 },
+            cg_iterations: out.cg_iterations + if gs { self.cg.1 } else { 0 },
+            residual,
+            law_residual,
+            converged,
+            contacts: self.contacts.len(),
+            kinetic_energy: ke,
+            max_speed: vmax,
+            projection: projection / (2.0 * bed.max_radius),
+            ..out
+        };
+        self.build_views(bed, obs.wants_cd_contacts());
+        obs.cd_step(&CdStepView {
+            step: self.step_index,
+            sim_time: self.time,
+            sweeps: stats.sweeps,
+            residual,
+            law_residual,
+            converged,
+            kinetic_energy: ke,
+            max_speed: vmax,
+            projection_lift: lift,
+            bed,
+            velocities: &self.v,
+            omegas: &self.omega,
+            contacts: &self.views,
+        });
+        stats
+    }
+
+    pub(super) fn free_velocities(&mut self, bed: &Bed) {
+        let dv = self.params.gravity * self.params.dt;
+        let vmax = self.params.vmax;
+        for i in bed.n_fixed..bed.len() {
+            let mut v = self.v[i] - DVec2::new(0.0, dv);
+            let s = v.length();
+            if s > vmax {
+                v *= vmax / s;
+            }
+            self.v[i] = v;
+        }
+    }
+
+    pub(super) fn integrate(&mut self, bed: &mut Bed) -> (f64, f64) {
+        let dt = self.params.dt;
+        for i in bed.n_fixed..bed.len() {
+            bed.pos[i] += self.v[i] * dt;
+            self.phi[i] += self.omega[i] * dt;
+        }
+        let projected = self.project(bed);
+        bed.reindex();
+        projected
+    }
+
+    /// Gap projection, after the positions have moved: no contact ends
+    /// overlapped, and a loaded contact (`Rn > 0`, not open) ends touching
+    /// again if this step opened it. `x += dt·v` moves a disk along the
+    /// tangent of its path: one rolling over a support at speed v leaves a
+    /// gap of `(v dt)²/2d` however exact the step (4e-3 d at the barrier),
+    /// whose closing target would over-determine the next step (`targets`).
+    /// Each contact moves its two bodies along its current normal, in
+    /// proportion to their inverse masses, to the exact gap zero (a
+    /// nonlinear Gauss–Seidel on positions, `CdParams::projection_sweeps`
+    /// sweeps at most, until every gap is within `projection_tolerance`).
+    /// Only positions move, along normals: no velocity, impulse or rotation
+    /// changes, and a disk at rest on touching contacts is not touched.
+    /// Returns the largest correction, in m, and the potential energy it
+    /// added (J).
+    pub(super) fn project(&mut self, bed: &mut Bed) -> (f64, f64) {
+        let tol = self.params.projection_tolerance;
+        let width = bed.width;
+        let mut largest = 0.0f64;
+        let mut lift = 0.0;
+        let g = self.params.gravity;
+        let dt = self.params.dt;
+        // How far each loaded contact may be pulled closed: the gap this
+        // step opened. That is the gap of the tangent step of its relative
+        // motion, `(vt dt)²/2L` about a disk of centre distance L (taken
+        // twice), the normal velocity an inexact solve left it (`un dt`,
+        // zero when the step is exact), and how far the projection's other
+        // corrections have moved its two bodies (`moved` less its own). A
+        // gap that was there before the step is left to the next step's
+        // target, and a disk locked in place is not pulled: the projection
+        // cannot let it creep.
+        self.moved.clear();
+        self.moved.resize(bed.len(), 0.0);
+        self.own.clear();
+        self.own.resize(self.contacts.len(), [0.0; 2]);
+        self.pull.clear();
+        for c in &self.contacts {
+            let curvature = match c.b {
+                Other::Body(j) => {
+                    let vt = (self.v[c.a as usize] - self.v[j]).dot(c.t) * dt;
+                    vt * vt / (c.ra + c.rb)
+                }
+                Other::Floor => 0.0,
+            };
+            let opened = self.local_velocity(c)[0].max(0.0) * dt;
+            self.pull.push(curvature + opened);
+        }
+        for _ in 0..self.params.projection_sweeps {
+            let mut worst = 0.0f64;
+            for (k, c) in self.contacts.iter().enumerate() {
+                let a = c.a as usize;
+                // The other body (`a` itself for the floor), its position
+                // in the image the contact was detected in, its inverse mass.
+                let (jb, pb, imb) = match c.b {
+                    Other::Body(j) => {
+                        let shift = ((c.key & 3) as f64 - 1.0) * width;
+                        (j, bed.pos[j] + DVec2::new(shift, 0.0), self.inv_m[j])
+                    }
+                    Other::Floor => (a, DVec2::new(bed.pos[a].x, 0.0), 0.0),
+                };
+                let d = bed.pos[a] - pb;
+                let dist = d.length();
+                let gap = dist - c.ra - c.rb;
+                // Loaded: its last local solve (or Newton row) kept it
+                // closed. Not `Rn > 0` alone: under-relaxed Gauss–Seidel
+                // leaves a separating contact a decaying Rn (0.2× a sweep)
+                // that would glue a falling disk to its support.
+                let loaded = c.r[0] > 0.0 && c.status != ContactStatus::Open;
+                // What others moved its bodies by.
+                let mut by_others = self.moved[a] - self.own[k][0];
+                if jb != a {
+                    by_others += self.moved[jb] - self.own[k][1];
+                }
+                let allowed = self.pull[k] + by_others;
+                if gap.abs() <= tol || (gap > 0.0 && !(loaded && gap <= allowed + tol)) {
+                    continue;
+                }
+                let ima = self.inv_m[a];
+                let n = d / dist;
+                let share = gap / (ima + imb);
+                // m·Δy = −n_y·share on a, +n_y·share on b: equal and opposite.
+                bed.pos[a] -= n * (share * ima);
+                let step_a = (share * ima).abs();
+                self.moved[a] += step_a;
+                self.own[k][0] += step_a;
+                if jb != a {
+                    bed.pos[jb] += n * (share * imb);
+                    let step_b = (share * imb).abs();
+                    self.moved[jb] += step_b;
+                    self.own[k][1] += step_b;
+                }
+                if imb == 0.0 {
+                    lift -= g * n.y * share;
+                }
+                worst = worst.max(gap.abs());
+            }
+            largest = largest.max(worst);
+            if worst <= tol {
+                break;
+            }
+        }
+        (largest, lift)
+    }
+}
