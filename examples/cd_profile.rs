@@ -81,7 +81,7 @@ fn main() -> anyhow::Result<()> {
     }
     let t = std::time::Instant::now();
     let mut p = Prof::default();
-    let (bed, st) = cd::deposit(&s, &mut p)?;
+    let (bed, st, _) = cd::deposit(&s, &mut p)?;
     let m = granrec::metrics::measure(
         &bed,
         s.diameter(),

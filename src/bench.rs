@@ -161,7 +161,7 @@ fn cd_run(s: &Scene) -> Result<CdRun> {
         ..Default::default()
     };
     let (res, cpu_s) = timed(|| cd::deposit(s, &mut w));
-    let (bed, stats) = res?;
+    let (bed, stats, _) = res?;
     let metrics = crate::metrics::measure(&bed, s.diameter(), deposition::metric_contact_tol(s));
     Ok(CdRun {
         cpu_s,

@@ -212,6 +212,19 @@ pub struct RunArgs {
     /// programme; docs/physics.md, "Is a packing static?").
     #[arg(long)]
     pub statics: bool,
+    /// Write the final packing to FILE: `.csv` (id, x, y, r, fixed; metres)
+    /// or `.xyz` (extended XYZ, which OVITO opens). Repeat for both.
+    #[arg(long = "packing-out", value_name = "FILE.csv|FILE.xyz")]
+    pub packing_out: Vec<PathBuf>,
+    /// Write the final contacts to FILE as CSV: a, b, normal, gap and, for
+    /// CD and ca-relax, the impulses and status of the last step.
+    #[arg(long = "contacts-out", value_name = "FILE.csv")]
+    pub contacts_out: Option<PathBuf>,
+    /// ca-relax: relax the packing in FILE (CSV with columns x, y, r and
+    /// optionally fixed; granrec's `--packing-out` or another tool's) in
+    /// the scene's box, instead of depositing one by CA.
+    #[arg(long = "packing-in", value_name = "FILE.csv")]
+    pub packing_in: Option<PathBuf>,
     #[cfg(feature = "rerun")]
     #[command(flatten)]
     pub record: crate::record::RecordArgs,
@@ -271,10 +284,25 @@ fn base_scene(
 pub fn run_one(args: &RunArgs) -> Result<()> {
     let scene = args.scene()?;
     scene.check_memory(1)?;
+    anyhow::ensure!(
+        args.packing_in.is_none() || scene.method == Method::CaRelax,
+        "--packing-in needs --method ca-relax (a packing is read only to be relaxed)"
+    );
+    let input = args
+        .packing_in
+        .as_deref()
+        .map(|p| crate::packing::read_csv(p, &scene))
+        .transpose()?;
     // Open outputs before the work, so a bad path costs nothing.
     let json = args.metrics_json.as_deref().map(Sink::create).transpose()?;
     let json_to_stdout = matches!(json, Some(Sink::Stdout));
-    let mut out = run_observed(args, &scene)?;
+    let mut packings = Vec::new();
+    for p in &args.packing_out {
+        let f = crate::packing::Format::of(p)?;
+        packings.push((f, Sink::create(p)?));
+    }
+    let contacts = args.contacts_out.as_deref().map(Sink::create).transpose()?;
+    let mut out = run_observed(args, &scene, input)?;
     if args.statics {
         let law = crate::cd::CdParams::from_scene(&scene).law;
         let tol = deposition::metric_contact_tol(&scene);
@@ -288,6 +316,18 @@ pub fn run_one(args: &RunArgs) -> Result<()> {
             print!("{t}")
         }
     }
+    for (f, sink) in packings {
+        let bytes = match f {
+            crate::packing::Format::Csv => crate::packing::to_csv(&out.bed)?,
+            crate::packing::Format::Xyz => crate::packing::to_xyz(&out.bed).into_bytes(),
+        };
+        sink.commit(&bytes)?;
+    }
+    if let Some(sink) = contacts {
+        let cd = (scene.method != Method::Ca).then_some(out.contacts.as_slice());
+        let tol = deposition::metric_contact_tol(&scene);
+        sink.commit(&crate::packing::contacts_csv(&out.bed, cd, tol)?)?;
+    }
     if let Some(sink) = json {
         sink.commit(report::to_json(&scene, &out).as_bytes())?;
     }
@@ -296,11 +336,15 @@ pub fn run_one(args: &RunArgs) -> Result<()> {
 
 /// Runs headless (observer `()`, no stream at all), or recorded when a
 /// recording flag is given.
-fn run_observed(args: &RunArgs, scene: &Scene) -> Result<deposition::RunOutput> {
+fn run_observed(
+    args: &RunArgs,
+    scene: &Scene,
+    input: Option<crate::bed::Bed>,
+) -> Result<deposition::RunOutput> {
     #[cfg(feature = "rerun")]
     {
         if args.record.wanted() {
-            return run_recorded(args, scene);
+            return run_recorded(args, scene, input);
         }
         anyhow::ensure!(
             args.record.record.is_none() && !args.record.follow,
@@ -308,11 +352,15 @@ fn run_observed(args: &RunArgs, scene: &Scene) -> Result<deposition::RunOutput> 
         );
     }
     let _ = args;
-    deposition::run(scene, &mut ())
+    deposition::run_on(scene, input, &mut ())
 }
 
 #[cfg(feature = "rerun")]
-fn run_recorded(args: &RunArgs, scene: &Scene) -> Result<deposition::RunOutput> {
+fn run_recorded(
+    args: &RunArgs,
+    scene: &Scene,
+    input: Option<crate::bed::Bed>,
+) -> Result<deposition::RunOutput> {
     use anyhow::Context;
     use std::sync::Arc;
     use std::sync::atomic::{AtomicBool, Ordering};
@@ -327,7 +375,7 @@ fn run_recorded(args: &RunArgs, scene: &Scene) -> Result<deposition::RunOutput> 
     }
     let mut rec =
         crate::record::Recorder::new(stream, args.record.level(), scene).with_stop_flag(stop);
-    let out = deposition::run(scene, &mut rec);
+    let out = deposition::run_on(scene, input, &mut rec);
     if let Some(e) = rec.error() {
         eprintln!("granrec: warning: recording: {e}");
     }

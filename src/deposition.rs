@@ -5,7 +5,7 @@
 use crate::bed::Bed;
 use crate::ca::{self, CaParams};
 use crate::metrics::{self, Metrics};
-use crate::observer::Observer;
+use crate::observer::{CdContactView, Observer};
 use crate::release::{ReleaseSequence, TieBreak};
 use crate::scene::{Method, Scene};
 use anyhow::Result;
@@ -27,6 +27,8 @@ pub struct RunOutput {
     pub wall_s: f64,
     pub ca: Option<CaStats>,
     pub cd: Option<crate::cd::CdStats>,
+    /// CD and ca-relax: the contacts of the last step, with their impulses.
+    pub contacts: Vec<CdContactView>,
     /// ca-relax: the CA packing's metrics before relaxation, and how far the
     /// disks moved.
     pub relax: Option<Relaxation>,
@@ -78,22 +80,42 @@ pub fn deposit_ca<O: Observer>(scene: &Scene, obs: &mut O) -> Result<(Bed, CaSta
 
 /// Runs a validated scene with the given observer.
 pub fn run<O: Observer>(scene: &Scene, obs: &mut O) -> Result<RunOutput> {
+    run_on(scene, None, obs)
+}
+
+/// Runs a validated scene; `ca-relax` relaxes the packing `input` (read by
+/// `crate::packing::read_csv`) instead of depositing one by CA. Only
+/// `ca-relax` takes one.
+pub fn run_on<O: Observer>(scene: &Scene, input: Option<Bed>, obs: &mut O) -> Result<RunOutput> {
     scene.validate()?;
+    anyhow::ensure!(
+        input.is_none() || scene.method == Method::CaRelax,
+        "a packing is read only to be relaxed: use --method ca-relax with --packing-in"
+    );
     let t0 = Instant::now();
-    let (bed, ca, cd, before) = match scene.method {
+    let (bed, ca, cd, contacts, before) = match scene.method {
         Method::Ca => {
             let (bed, s) = deposit_ca(scene, obs)?;
-            (bed, Some(s), None, None)
+            (bed, Some(s), None, Vec::new(), None)
         }
         Method::Cd => {
-            let (bed, s) = crate::cd::deposit(scene, obs)?;
-            (bed, None, Some(s), None)
+            let (bed, s, c) = crate::cd::deposit(scene, obs)?;
+            (bed, None, Some(s), c, None)
         }
         Method::CaRelax => {
-            let (mut bed, s) = deposit_ca(scene, obs)?;
+            let (mut bed, s) = match input {
+                Some(bed) => {
+                    obs.run_started(scene, &bed);
+                    (bed, None)
+                }
+                None => {
+                    let (bed, s) = deposit_ca(scene, obs)?;
+                    (bed, Some(s))
+                }
+            };
             let before_bed = bed.clone();
-            let cd = crate::cd::relax(scene, &mut bed, obs)?;
-            (bed, Some(s), Some(cd), Some(before_bed))
+            let (cd, c) = crate::cd::relax(scene, &mut bed, obs)?;
+            (bed, s, Some(cd), c, Some(before_bed))
         }
     };
     let wall_s = t0.elapsed().as_secs_f64();
@@ -118,6 +140,7 @@ pub fn run<O: Observer>(scene: &Scene, obs: &mut O) -> Result<RunOutput> {
         wall_s,
         ca,
         cd,
+        contacts,
         relax,
         recording: None,
         statics: None,

@@ -22,6 +22,7 @@ pub mod grid;
 pub mod metrics;
 pub mod observer;
 pub mod output;
+pub mod packing;
 #[cfg(feature = "rerun")]
 pub mod record;
 pub mod release;

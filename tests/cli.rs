@@ -2,40 +2,10 @@
 //! and a non-zero exit, never a panic or a half-written file; good input gives
 //! the documented JSON; a run is deterministic.
 
+mod common;
+
+use common::{fails_with, granrec, tmpdir};
 use std::path::PathBuf;
-use std::process::{Command, Output};
-
-fn granrec(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_granrec"))
-        .args(args)
-        .output()
-        .expect("binary runs")
-}
-
-fn tmpdir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("granrec-cli-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-/// Asserts a one-line error mentioning `needle`, a non-zero exit and no panic.
-fn fails_with(args: &[&str], needle: &str) {
-    let out = granrec(args);
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success(), "{args:?} succeeded");
-    assert_ne!(out.status.code(), Some(101), "{args:?} panicked: {err}");
-    assert_eq!(
-        err.trim_end().lines().count(),
-        1,
-        "{args:?}: not one line: {err}"
-    );
-    assert!(
-        err.contains(needle),
-        "{args:?}: {err:?} does not mention {needle:?}"
-    );
-    assert!(err.starts_with("granrec: error: "), "{err}");
-}
 
 #[test]
 fn out_of_range_flags_name_their_field() {

@@ -4,7 +4,7 @@
 use super::Solver;
 use super::diagnostics::CdStats;
 use crate::bed::Bed;
-use crate::observer::{Interrupted, Observer};
+use crate::observer::{CdContactView, Interrupted, Observer};
 use crate::scene::{NextRelease, Scene};
 use glam::DVec2;
 /// Whether every deposited disk is slower than `rest_speed`.
@@ -67,7 +67,11 @@ pub fn settle_until<O: Observer>(
 }
 
 /// CD deposition of the scene's release sequence (paper Fig. 5c).
-pub fn deposit<O: Observer>(scene: &Scene, obs: &mut O) -> anyhow::Result<(Bed, CdStats)> {
+/// Returns the bed, the run's statistics and the last step's contacts.
+pub fn deposit<O: Observer>(
+    scene: &Scene,
+    obs: &mut O,
+) -> anyhow::Result<(Bed, CdStats, Vec<CdContactView>)> {
     let mut bed = Bed::new(scene);
     obs.run_started(scene, &bed);
     let mut solver = Solver::new(scene, &bed);
@@ -108,15 +112,17 @@ pub fn deposit<O: Observer>(scene: &Scene, obs: &mut O) -> anyhow::Result<(Bed, 
     )?;
     stats.end_state(&solver, &bed);
     stats.finish();
-    Ok((bed, stats))
+    let contacts = solver.contact_views(&bed).to_vec();
+    Ok((bed, stats, contacts))
 }
 
-/// Relaxes a finished bed by CD until static (paper Fig. 5b).
+/// Relaxes a finished bed by CD until static (paper Fig. 5b). Returns the
+/// statistics and the last step's contacts.
 pub fn relax<O: Observer>(
     scene: &Scene,
     bed: &mut Bed,
     obs: &mut O,
-) -> Result<CdStats, Interrupted> {
+) -> Result<(CdStats, Vec<CdContactView>), Interrupted> {
     let mut solver = Solver::new(scene, bed);
     let mut stats = CdStats::default();
     obs.phase("cd relaxation", bed);
@@ -130,5 +136,6 @@ pub fn relax<O: Observer>(
     )?;
     stats.end_state(&solver, bed);
     stats.finish();
-    Ok(stats)
+    let contacts = solver.contact_views(bed).to_vec();
+    Ok((stats, contacts))
 }

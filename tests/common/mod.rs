@@ -3,6 +3,8 @@
 
 use granrec::bed::{Bed, Other};
 use granrec::scene::{Method, Scene};
+use std::path::PathBuf;
+use std::process::{Command, Output};
 
 /// The scene's substrate plus fixed disks at the given centres (in d) and
 /// free disks on top.
@@ -86,3 +88,38 @@ pub fn assert_cd_end_state(
         cd.final_kinetic_energy
     );
 }
+
+/// The granrec binary run with `args`.
+pub fn granrec(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_granrec"))
+        .args(args)
+        .output()
+        .expect("binary runs")
+}
+
+/// A fresh temporary directory for one test.
+pub fn tmpdir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("granrec-test-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Asserts a one-line error mentioning `needle`, a non-zero exit and no panic.
+pub fn fails_with(args: &[&str], needle: &str) {
+    let out = granrec(args);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{args:?} succeeded");
+    assert_ne!(out.status.code(), Some(101), "{args:?} panicked: {err}");
+    assert_eq!(
+        err.trim_end().lines().count(),
+        1,
+        "{args:?}: not one line: {err}"
+    );
+    assert!(
+        err.contains(needle),
+        "{args:?}: {err:?} does not mention {needle:?}"
+    );
+    assert!(err.starts_with("granrec: error: "), "{err}");
+}
+
