@@ -997,7 +997,8 @@ fn write_file(path: &Path, csv: Csv) -> Result<()> {
 /// Runs the suite and writes `out/bench.md`, `out/bench/*.csv` and
 /// `out/bench/pareto.png`. The Markdown is written last, so an interrupted
 /// run never leaves a page that mixes two runs.
-pub fn run(size: &Size, quick: bool, out: &Path) -> Result<Report> {
+/// Runs the suite into `out`; `progress` draws a bar of the tables done.
+pub fn run(size: &Size, quick: bool, out: &Path, progress: bool) -> Result<Report> {
     std::fs::create_dir_all(out.join("bench"))
         .with_context(|| format!("cannot create {}", out.join("bench").display()))?;
     // Fail now, not after minutes of work, if the page cannot be written.
@@ -1019,11 +1020,23 @@ pub fn run(size: &Size, quick: bool, out: &Path) -> Result<Report> {
             .unwrap_or(1)
     );
     let mut body = String::new();
-    accuracy(size, out, &mut body)?;
-    ca_scaling(size, out, &mut body)?;
-    cd_scaling(size, out, &mut body)?;
-    solver_choice(size, out, &mut body)?;
-    effects(size, out, &mut body)?;
+    type Table = fn(&Size, &Path, &mut String) -> Result<()>;
+    let tables: [(&str, Table); 5] = [
+        ("accuracy against time", |s, o, m| {
+            accuracy(s, o, m).map(|_| ())
+        }),
+        ("CA: cost against N", ca_scaling),
+        ("CD: cost against N and box width", cd_scaling),
+        ("CD solver", solver_choice),
+        ("effects", effects),
+    ];
+    let bar = crate::progress::bar(tables.len() as u64, "tables", progress);
+    for (name, table) in tables {
+        bar.set_message(name);
+        table(size, out, &mut body)?;
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
     md.push_str(&body);
     let _ = writeln!(
         md,

@@ -32,6 +32,28 @@ pub enum Command {
     /// Benchmark suite: accuracy against time, scaling, effects, recording
     /// (Markdown tables, CSV and a Pareto plot; docs/bench.md is its output).
     Bench(BenchArgs),
+    /// One release sequence by several methods in one recording, side by
+    /// side (CA beside CD, optionally the relaxed CA packing).
+    #[cfg(feature = "rerun")]
+    Compare(CompareArgs),
+}
+
+#[cfg(feature = "rerun")]
+#[derive(Args, Debug, Clone)]
+pub struct CompareArgs {
+    /// Methods, comma-separated, each once: ca, cd, ca-relax.
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "ca,cd")]
+    pub methods: Vec<Method>,
+    #[command(flatten)]
+    pub flags: SceneFlags,
+    /// Write every method's metrics as JSON to FILE, keyed by method.
+    #[arg(long = "metrics-json", value_name = "FILE|-")]
+    pub metrics_json: Option<PathBuf>,
+    /// Neither the metrics tables nor progress bars.
+    #[arg(long, short)]
+    pub quiet: bool,
+    #[command(flatten)]
+    pub record: crate::record::RecordArgs,
 }
 
 #[derive(Args, Debug, Clone)]
@@ -42,6 +64,9 @@ pub struct BenchArgs {
     /// Tiny runs (a minute): the same tables, for checking the suite itself.
     #[arg(long)]
     pub quick: bool,
+    /// No progress bar.
+    #[arg(long, short)]
+    pub quiet: bool,
 }
 
 #[derive(Args, Debug, Clone)]
@@ -52,6 +77,9 @@ pub struct FiguresArgs {
     /// Output directory.
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
+    /// No progress bar.
+    #[arg(long, short)]
+    pub quiet: bool,
     /// Also save the curves against θc as Rerun plots to this .rrd file.
     #[cfg(feature = "rerun")]
     #[arg(long, value_name = "FILE.rrd")]
@@ -180,27 +208,11 @@ fn run_sweep(a: &SweepArgs) -> Result<()> {
 /// One run: a scene file and/or flags (flags override the file).
 #[derive(Args, Debug, Clone, Default)]
 pub struct RunArgs {
-    /// Scene file (TOML); see recordings/*.toml and docs/scenes.md.
-    #[arg(long, value_name = "FILE")]
-    pub scene: Option<PathBuf>,
     /// Deposition method.
     #[arg(long, value_enum)]
     pub method: Option<Method>,
-    /// Critical angle θc in degrees, in [0, 90].
-    #[arg(long = "theta-c", value_name = "DEG", allow_negative_numbers = true)]
-    pub theta_c: Option<f64>,
-    /// Number of disks to deposit.
-    #[arg(long, value_name = "N", allow_negative_numbers = true)]
-    pub particles: Option<i64>,
-    /// Box width in diameters (periodic in x).
-    #[arg(long, value_name = "D", allow_negative_numbers = true)]
-    pub width: Option<f64>,
-    /// Seed of the release sequence.
-    #[arg(long, value_name = "S", allow_negative_numbers = true)]
-    pub seed: Option<i64>,
-    /// Substrate: a row of fixed contiguous disks, or a flat floor.
-    #[arg(long, value_enum)]
-    pub substrate: Option<SubstrateKind>,
+    #[command(flatten)]
+    pub flags: SceneFlags,
     /// Write the metrics as JSON to FILE (`-` for stdout; the table then goes to stderr).
     #[arg(long = "metrics-json", value_name = "FILE|-")]
     pub metrics_json: Option<PathBuf>,
@@ -233,21 +245,53 @@ pub struct RunArgs {
 impl RunArgs {
     /// The scene these arguments describe, validated.
     pub fn scene(&self) -> Result<Scene> {
+        self.flags.scene(|s| {
+            if let Some(m) = self.method {
+                s.method = m;
+            }
+        })
+    }
+}
+
+/// The flags that describe one scene, shared by a run and a comparison.
+#[derive(Args, Debug, Clone, Default)]
+pub struct SceneFlags {
+    /// Scene file (TOML); see recordings/*.toml and docs/scenes.md.
+    #[arg(long, value_name = "FILE")]
+    pub scene: Option<PathBuf>,
+    /// Critical angle θc in degrees, in [0, 90].
+    #[arg(long = "theta-c", value_name = "DEG", allow_negative_numbers = true)]
+    pub theta_c: Option<f64>,
+    /// Number of disks to deposit.
+    #[arg(long, value_name = "N", allow_negative_numbers = true)]
+    pub particles: Option<i64>,
+    /// Box width in diameters (periodic in x).
+    #[arg(long, value_name = "D", allow_negative_numbers = true)]
+    pub width: Option<f64>,
+    /// Seed of the release sequence.
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
+    pub seed: Option<i64>,
+    /// Substrate: a row of fixed contiguous disks, or a flat floor.
+    #[arg(long, value_enum)]
+    pub substrate: Option<SubstrateKind>,
+}
+
+impl SceneFlags {
+    /// The scene: the file, the flags on top, then `more`, validated.
+    pub fn scene(&self, more: impl FnOnce(&mut Scene)) -> Result<Scene> {
         base_scene(
             self.scene.as_deref(),
             self.particles,
             self.width,
             self.substrate,
             |s| {
-                if let Some(m) = self.method {
-                    s.method = m;
-                }
                 if let Some(t) = self.theta_c {
                     s.theta_c_deg = t;
                 }
                 if let Some(seed) = self.seed {
                     s.release.seed = seed;
                 }
+                more(s);
             },
         )
     }
@@ -351,8 +395,8 @@ fn run_observed(
             "--record and --follow need one of --save, --spawn, --connect, --stdout"
         );
     }
-    let _ = args;
-    deposition::run_on(scene, input, &mut ())
+    let mut bar = crate::progress::RunProgress::new(crate::progress::wanted(args.quiet));
+    deposition::run_on(scene, input, &mut bar)
 }
 
 #[cfg(feature = "rerun")]
@@ -373,9 +417,11 @@ fn run_recorded(
         ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed))
             .context("installing the Ctrl-C handler")?;
     }
-    let mut rec =
-        crate::record::Recorder::new(stream, args.record.level(), scene).with_stop_flag(stop);
-    let out = deposition::run_on(scene, input, &mut rec);
+    let rec = crate::record::Recorder::new(stream, args.record.level(), scene).with_stop_flag(stop);
+    let bar = crate::progress::RunProgress::new(crate::progress::wanted(args.quiet));
+    let mut obs = crate::observer::Tee(rec, bar);
+    let out = deposition::run_on(scene, input, &mut obs);
+    let rec = obs.0;
     if let Some(e) = rec.error() {
         eprintln!("granrec: warning: recording: {e}");
     }
@@ -430,7 +476,8 @@ pub fn main_with(cli: Cli) -> Result<()> {
                 "no such results file {}",
                 a.results.display()
             );
-            let files = crate::figures::write_all(&a.results, &a.out)?;
+            let files =
+                crate::figures::write_all(&a.results, &a.out, crate::progress::wanted(a.quiet))?;
             eprintln!(
                 "granrec figures: {} files in {}",
                 files.len(),
@@ -448,12 +495,34 @@ pub fn main_with(cli: Cli) -> Result<()> {
             } else {
                 crate::bench::Size::FULL
             };
-            let r = crate::bench::run(&size, a.quick, &a.out)?;
+            let r = crate::bench::run(&size, a.quick, &a.out, crate::progress::wanted(a.quiet))?;
             eprintln!(
                 "granrec bench: {} files in {}",
                 r.files.len(),
                 a.out.display()
             );
+            Ok(())
+        }
+        #[cfg(feature = "rerun")]
+        Some(Command::Compare(a)) => {
+            let scene = a.flags.scene(|_| {})?;
+            use anyhow::Context;
+            use std::sync::Arc;
+            use std::sync::atomic::{AtomicBool, Ordering};
+            let stop = Arc::new(AtomicBool::new(false));
+            {
+                let stop = stop.clone();
+                ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed))
+                    .context("installing the Ctrl-C handler")?;
+            }
+            crate::compare::run(
+                &scene,
+                &a.methods,
+                &a.record,
+                a.metrics_json.as_deref(),
+                a.quiet,
+                stop,
+            )?;
             Ok(())
         }
         Some(Command::Merge(a)) => {

@@ -360,7 +360,9 @@ pub fn log_curves(groups: &[Group], rec: &rerun::RecordingStream) -> Result<()> 
 /// All or nothing: the files are made in a temporary directory beside
 /// `out` and moved into `out` only once every one of them is written, so a
 /// failure leaves `out` as it was (not even created).
-pub fn write_all(results: &Path, final_out: &Path) -> Result<Vec<String>> {
+/// Writes every figure (PNG and CSV) from `results` into `final_out`;
+/// `progress` draws a bar of the figures written.
+pub fn write_all(results: &Path, final_out: &Path, progress: bool) -> Result<Vec<String>> {
     register_font();
     // Read and check the results before creating anything.
     let gs = groups(results)?;
@@ -372,7 +374,9 @@ pub fn write_all(results: &Path, final_out: &Path) -> Result<Vec<String>> {
         .prefix(".granrec-figures-")
         .tempdir_in(&parent)
         .with_context(|| format!("cannot write into {}", parent.display()))?;
-    let written = write_into(&gs, stage.path())?;
+    let bar = crate::progress::counter("figures", progress);
+    let written = write_into(&gs, stage.path(), &bar)?;
+    bar.finish_and_clear();
     std::fs::create_dir_all(final_out)
         .with_context(|| format!("cannot create {}", final_out.display()))?;
     for name in &written {
@@ -382,7 +386,7 @@ pub fn write_all(results: &Path, final_out: &Path) -> Result<Vec<String>> {
     Ok(written)
 }
 
-fn write_into(gs: &[Group], out: &Path) -> Result<Vec<String>> {
+fn write_into(gs: &[Group], out: &Path, bar: &indicatif::ProgressBar) -> Result<Vec<String>> {
     let gs = gs.to_vec();
     let methods: Vec<String> = {
         let mut m: Vec<String> = gs.iter().map(|g| g.method.clone()).collect();
@@ -436,6 +440,8 @@ fn write_into(gs: &[Group], out: &Path) -> Result<Vec<String>> {
                     series: Vec<Series>,
                     v: &[(f64, &str)]|
      -> Result<()> {
+        bar.set_message(name.to_string());
+        bar.inc(1);
         let png = out.join(format!("{name}.png"));
         chart(&png, title, xl, yl, &series, v)?;
         let mut rows = Vec::new();

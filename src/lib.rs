@@ -15,6 +15,8 @@ pub mod bench;
 pub mod ca;
 pub mod cd;
 pub mod cli;
+#[cfg(feature = "rerun")]
+pub mod compare;
 pub mod deposition;
 pub mod figures;
 pub mod geometry;
@@ -23,6 +25,7 @@ pub mod metrics;
 pub mod observer;
 pub mod output;
 pub mod packing;
+pub mod progress;
 #[cfg(feature = "rerun")]
 pub mod record;
 pub mod release;

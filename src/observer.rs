@@ -200,3 +200,59 @@ impl<O: Observer + ?Sized> Observer for &mut O {
         (**self).should_stop()
     }
 }
+
+/// Two observers of one run: every event goes to both, in order; either may
+/// ask for contacts or sweeps, or to stop.
+pub struct Tee<A, B>(pub A, pub B);
+
+impl<A: Observer, B: Observer> Observer for Tee<A, B> {
+    fn run_started(&mut self, scene: &Scene, bed: &Bed) {
+        self.0.run_started(scene, bed);
+        self.1.run_started(scene, bed);
+    }
+    fn disk_released(&mut self, particle: usize, at: DVec2) {
+        self.0.disk_released(particle, at);
+        self.1.disk_released(particle, at);
+    }
+    fn disk_landed(&mut self, particle: usize, at: DVec2) {
+        self.0.disk_landed(particle, at);
+        self.1.disk_landed(particle, at);
+    }
+    fn ca_step(&mut self, particle: usize, rule: &CaRule, at: DVec2) {
+        self.0.ca_step(particle, rule, at);
+        self.1.ca_step(particle, rule, at);
+    }
+    fn disk_deposited(&mut self, particle: usize, bed: &Bed) {
+        self.0.disk_deposited(particle, bed);
+        self.1.disk_deposited(particle, bed);
+    }
+    fn cd_step(&mut self, view: &CdStepView) {
+        self.0.cd_step(view);
+        self.1.cd_step(view);
+    }
+    fn wants_cd_contacts(&self) -> bool {
+        self.0.wants_cd_contacts() || self.1.wants_cd_contacts()
+    }
+    fn wants_cd_sweeps(&self) -> bool {
+        self.0.wants_cd_sweeps() || self.1.wants_cd_sweeps()
+    }
+    fn cd_sweep(&mut self, view: &CdSweepView) {
+        self.0.cd_sweep(view);
+        self.1.cd_sweep(view);
+    }
+    fn cd_newton_iteration(&mut self, step: u64, it: &crate::cd::NewtonIteration) {
+        self.0.cd_newton_iteration(step, it);
+        self.1.cd_newton_iteration(step, it);
+    }
+    fn phase(&mut self, name: &str, bed: &Bed) {
+        self.0.phase(name, bed);
+        self.1.phase(name, bed);
+    }
+    fn run_finished(&mut self, bed: &Bed) {
+        self.0.run_finished(bed);
+        self.1.run_finished(bed);
+    }
+    fn should_stop(&self) -> bool {
+        self.0.should_stop() || self.1.should_stop()
+    }
+}

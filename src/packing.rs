@@ -104,6 +104,20 @@ pub fn contacts_csv(bed: &Bed, cd: Option<&[CdContactView]>, tol: f64) -> Result
         Other::Body(j) => j.to_string(),
         Other::Floor => "floor".to_string(),
     };
+    let mut row = |a: usize, b: Other, n: DVec2, gap: f64, load: Option<[String; 4]>| {
+        let [rn, rt, m, status] = load.unwrap_or_default();
+        csv.row([
+            a.to_string(),
+            other(b),
+            num(n.x),
+            num(n.y),
+            num(gap),
+            rn,
+            rt,
+            m,
+            status,
+        ])
+    };
     match cd {
         Some(views) => {
             for c in views {
@@ -113,32 +127,13 @@ pub fn contacts_csv(bed: &Bed, cd: Option<&[CdContactView]>, tol: f64) -> Result
                     ContactStatus::Rolling => "rolling",
                     ContactStatus::Sliding => "sliding",
                 };
-                csv.row([
-                    c.a.to_string(),
-                    other(c.b),
-                    num(c.normal.x),
-                    num(c.normal.y),
-                    num(c.gap),
-                    num(c.rn),
-                    num(c.rt),
-                    num(c.m),
-                    status.to_string(),
-                ])?;
+                let load = [num(c.rn), num(c.rt), num(c.m), status.to_string()];
+                row(c.a, c.b, c.normal, c.gap, Some(load))?;
             }
         }
         None => {
             for c in bed.contacts(tol) {
-                csv.row([
-                    c.a.to_string(),
-                    other(c.b),
-                    num(c.normal.x),
-                    num(c.normal.y),
-                    num(c.gap),
-                    String::new(),
-                    String::new(),
-                    String::new(),
-                    String::new(),
-                ])?;
+                row(c.a, c.b, c.normal, c.gap, None)?;
             }
         }
     }
@@ -155,7 +150,9 @@ pub fn read_csv(path: &Path, scene: &Scene) -> Result<Bed> {
     let name = path.display();
     let file =
         std::fs::File::open(path).with_context(|| format!("cannot read packing file {name}"))?;
-    let mut rdr = csv::ReaderBuilder::new().trim(csv::Trim::All).from_reader(file);
+    let mut rdr = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .from_reader(file);
     let header = rdr
         .headers()
         .with_context(|| format!("packing file {name}: no CSV header"))?
@@ -211,7 +208,9 @@ pub fn read_csv(path: &Path, scene: &Scene) -> Result<Bed> {
             None => false,
             Some("1" | "true" | "TRUE" | "True") => true,
             Some("0" | "false" | "FALSE" | "False") => false,
-            Some(f) => bail!("packing file {name} line {line}: fixed `{f}` is not 0/1 or true/false"),
+            Some(f) => {
+                bail!("packing file {name} line {line}: fixed `{f}` is not 0/1 or true/false")
+            }
         };
         if is_fixed { &mut fixed } else { &mut free }.push((DVec2::new(x, y), r, line));
     }

@@ -11,7 +11,8 @@
 //! y is negated when logged):
 //! - `world/box`, `world/substrate`: static;
 //! - `world/bed`: every deposited disk as one `Points2D` batch with state
-//!   colours, logged when a disk is deposited and, during CD, whenever some
+//!   colours (a resting disk shaded by its displacement since deposition),
+//!   logged when a disk is deposited and, during CD, whenever some
 //!   disk has moved by [`BED_FRAME_MOVE`] d since the last frame;
 //! - `world/falling` and `world/falling/path`: the disk being deposited;
 //! - `world/ca/pivot`, `log/ca`: the rule of each CA relaxation step;
@@ -83,6 +84,29 @@ impl RecordArgs {
 
     /// Opens the stream described by the flags, with the granrec blueprint.
     pub fn open(&self, scene: &Scene) -> Result<RecordingStream> {
+        let id = format!(
+            "granrec-{}-{}-{}",
+            scene.method.name(),
+            scene.theta_c_deg,
+            scene.seed()
+        );
+        let follow = self.follows();
+        self.open_with(id, blueprint(follow))
+    }
+
+    /// Whether the viewer should follow the latest data (live viewing, or
+    /// `--follow`).
+    pub fn follows(&self) -> bool {
+        self.follow || self.spawn || self.connect.is_some()
+    }
+
+    /// Opens the stream described by the flags with recording id `id` and
+    /// layout `bp`.
+    pub fn open_with(
+        &self,
+        id: String,
+        bp: rerun::blueprint::Blueprint,
+    ) -> Result<RecordingStream> {
         let n = [
             self.save.is_some(),
             self.spawn,
@@ -94,15 +118,8 @@ impl RecordArgs {
         .count();
         anyhow::ensure!(n == 1, "choose one of --save, --spawn, --connect, --stdout");
         let b = rerun::RecordingStreamBuilder::new("granrec")
-            .recording_id(format!(
-                "granrec-{}-{}-{}",
-                scene.method.name(),
-                scene.theta_c_deg,
-                scene.seed()
-            ))
-            .with_blueprint(blueprint(
-                self.follow || self.spawn || self.connect.is_some(),
-            ));
+            .recording_id(id)
+            .with_blueprint(bp);
         let rec = if let Some(p) = &self.save {
             // Fail now, with a clear message, rather than in the sink's thread.
             std::fs::File::create(p)
@@ -154,11 +171,77 @@ pub fn blueprint(follow: bool) -> rerun::blueprint::Blueprint {
     )
 }
 
+/// The layout of a comparison (`granrec compare`): the beds of the methods
+/// side by side (`ca/world`, `cd/world`, …) above one plot each of ρ, z and
+/// a of every method against the number of disks, and the event logs; on
+/// the shared `particle` timeline, so both beds show the same number of
+/// disks.
+pub fn compare_blueprint(methods: &[&str], follow: bool) -> rerun::blueprint::Blueprint {
+    use rerun::blueprint::{
+        Blueprint, BlueprintPanel, Horizontal, SelectionPanel, Spatial2DView, TextLogView,
+        TimePanel, TimeSeriesView, Vertical,
+        components::{PanelState, PlayState},
+    };
+    let beds = methods.iter().map(|m| {
+        Spatial2DView::new(*m)
+            .with_origin(format!("/{m}/world"))
+            .into()
+    });
+    let plot = |title: &str, entity: &str| {
+        TimeSeriesView::new(title)
+            .with_origin("/")
+            .with_contents(methods.iter().map(|m| format!("+ /{m}/metrics/{entity}")))
+            .into()
+    };
+    Blueprint::new(Vertical::new([
+        Horizontal::new(beds).into(),
+        Horizontal::new([
+            plot("ρ against disks", "rho"),
+            plot("z against disks", "z"),
+            plot("a against disks", "anisotropy"),
+            TextLogView::new("events")
+                .with_origin("/")
+                .with_contents(methods.iter().flat_map(|m| [format!("+ /{m}/log/**")]))
+                .into(),
+        ])
+        .into(),
+    ]))
+    // The beds and plots get the window; the blueprint, selection and time
+    // panels open collapsed (the time panel to its timeline bar).
+    .with_blueprint_panel(BlueprintPanel::new().with_state(PanelState::Collapsed))
+    .with_selection_panel(SelectionPanel::new().with_state(PanelState::Collapsed))
+    .with_time_panel(
+        TimePanel::new()
+            .with_state(PanelState::Collapsed)
+            .with_timeline("particle")
+            .with_play_state(if follow {
+                PlayState::Following
+            } else {
+                PlayState::Paused
+            }),
+    )
+}
+
 const FROZEN: [u8; 3] = [150, 150, 165];
 const MOVING: [u8; 3] = [255, 140, 0];
 const RELEASED: [u8; 3] = [60, 200, 80];
 const RATTLER: [u8; 3] = [220, 50, 50];
 const SUBSTRATE: [u8; 3] = [90, 90, 100];
+/// A resting disk that has moved a diameter or more since it was deposited
+/// (between, blended with `FROZEN` in proportion to the displacement).
+const SHIFTED: [u8; 3] = [200, 60, 200];
+
+/// `FROZEN` blended towards `SHIFTED` by the displacement of disk `i` since
+/// its deposition, saturating at one diameter `d` (x periodic, width `w`).
+fn shifted(at: &[DVec2], i: usize, p: DVec2, d: f64, w: f64) -> [u8; 3] {
+    let Some(q) = at.get(i) else {
+        return FROZEN;
+    };
+    let mut dx = p.x - q.x;
+    dx -= w * (dx / w).round();
+    let t = ((dx * dx + (p.y - q.y).powi(2)).sqrt() / d).min(1.0);
+    [0, 1, 2].map(|k| (FROZEN[k] as f64 + t * (SHIFTED[k] as f64 - FROZEN[k] as f64)).round() as u8)
+}
 
 /// Counts of what was logged, so tests can compare a file with its run.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
@@ -190,16 +273,22 @@ pub struct Recorder {
     framed: Vec<DVec2>,
     /// A released disk is on its way (CD deposition, not relaxation).
     falling: bool,
+    /// Prefix of every entity path (`ca/` in a comparison; empty alone).
+    prefix: String,
     /// State colours and contacts of the last CD step.
     colors: Vec<rerun::Color>,
+    /// Where each body was when it was deposited (the substrate and a
+    /// packing read in: where the run found them).
+    deposited_at: Vec<DVec2>,
     contacts: Vec<CdContactView>,
 }
 
 /// A bed frame is logged when a disk has moved this far (in d) since the last.
 pub const BED_FRAME_MOVE: f64 = 0.05;
 
-/// Disks coloured by state: just released, moving, carrying no load, resting.
-fn state_colors(v: &CdStepView, rest_speed: f64) -> Vec<rerun::Color> {
+/// Disks coloured by state: just released, moving, carrying no load,
+/// resting (shaded by how far it moved since it was deposited).
+fn state_colors(v: &CdStepView, rest_speed: f64, at: &[DVec2], d: f64) -> Vec<rerun::Color> {
     let bed = v.bed;
     let mut loaded = vec![false; bed.len()];
     for c in v.contacts {
@@ -220,7 +309,7 @@ fn state_colors(v: &CdStepView, rest_speed: f64) -> Vec<rerun::Color> {
             } else if !loaded[i] {
                 RATTLER
             } else {
-                FROZEN
+                shifted(at, i, bed.pos[i], d, bed.width)
             })
         })
         .collect()
@@ -245,8 +334,41 @@ impl Recorder {
             error: None,
             framed: Vec::new(),
             falling: false,
+            prefix: String::new(),
             colors: Vec::new(),
+            deposited_at: Vec::new(),
             contacts: Vec::new(),
+        }
+    }
+
+    /// Logs every entity under `prefix` (e.g. `cd/` for `cd/world/bed`), so
+    /// several runs share one recording as sibling trees.
+    pub fn with_prefix(mut self, prefix: &str) -> Self {
+        self.prefix = prefix.to_string();
+        self
+    }
+
+    fn log<A: ?Sized + rerun::AsComponents>(
+        &self,
+        path: &str,
+        a: &A,
+    ) -> rerun::RecordingStreamResult<()> {
+        if self.prefix.is_empty() {
+            self.rec.log(path, a)
+        } else {
+            self.rec.log(format!("{}{path}", self.prefix), a)
+        }
+    }
+
+    fn log_static<A: ?Sized + rerun::AsComponents>(
+        &self,
+        path: &str,
+        a: &A,
+    ) -> rerun::RecordingStreamResult<()> {
+        if self.prefix.is_empty() {
+            self.rec.log_static(path, a)
+        } else {
+            self.rec.log_static(format!("{}{path}", self.prefix), a)
         }
     }
 
@@ -289,7 +411,7 @@ impl Recorder {
         let colors = colors
             .unwrap_or_else(|| vec![rerun::Color::from_rgb(FROZEN[0], FROZEN[1], FROZEN[2]); n]);
         let radius = (bed.max_radius / self.d) as f32;
-        let r = self.rec.log(
+        let r = self.log(
             "world/bed",
             &rerun::Points2D::new(pos)
                 .with_radii([radius])
@@ -327,7 +449,7 @@ impl Recorder {
                 ContactStatus::Open => [120, 120, 120],
             }));
         }
-        let r = self.rec.log(
+        let r = self.log(
             "world/contacts",
             &rerun::LineStrips2D::new(strips)
                 .with_radii(radii)
@@ -340,7 +462,7 @@ impl Recorder {
 
     /// The disk being deposited, at `p` (logged coordinates).
     fn log_falling(&mut self, p: [f32; 2], color: [u8; 3]) {
-        let r = self.rec.log(
+        let r = self.log(
             "world/falling",
             &rerun::Points2D::new([p])
                 .with_radii([0.5f32])
@@ -362,16 +484,17 @@ fn rgb(c: [u8; 3]) -> rerun::Color {
 
 impl Observer for Recorder {
     fn run_started(&mut self, scene: &Scene, bed: &Bed) {
+        self.deposited_at.clone_from(&bed.pos);
         let w = (bed.width / self.d) as f32;
         let top = -((scene.count() as f64 / scene.box_.width_d) * 1.6 + 4.0) as f32;
         let walls = rerun::LineStrips2D::new([vec![[0.0, top], [0.0, 0.0], [w, 0.0], [w, top]]])
             .with_colors([rgb([80, 80, 90])])
             .with_radii([0.02f32]);
-        let r = self.rec.log_static("world/box", &walls);
+        let r = self.log_static("world/box", &walls);
         self.check(r);
         if bed.n_fixed > 0 {
             let subs: Vec<[f32; 2]> = (0..bed.n_fixed).map(|i| self.p(bed.pos[i])).collect();
-            let r = self.rec.log_static(
+            let r = self.log_static(
                 "world/substrate",
                 &rerun::Points2D::new(subs)
                     .with_radii([(bed.radius[0] / self.d) as f32])
@@ -388,7 +511,7 @@ impl Observer for Recorder {
             scene.box_.width_d,
             scene.seed()
         );
-        let r = self.rec.log_static("log/scene", &rerun::TextLog::new(text));
+        let r = self.log_static("log/scene", &rerun::TextLog::new(text));
         self.check(r);
     }
 
@@ -400,7 +523,7 @@ impl Observer for Recorder {
         self.path.push(self.p(at));
         self.falling = true;
         if self.level >= Level::Steps {
-            let r = self.rec.log(
+            let r = self.log(
                 "log/release",
                 &rerun::TextLog::new(format!(
                     "disk {particle} released at x = {:.4} d, y = {:.4} d",
@@ -452,14 +575,14 @@ impl Observer for Recorder {
         let color = if rule.is_freeze() { FROZEN } else { RELEASED };
         let p = self.p(at);
         self.log_falling(p, color);
-        let r = self.rec.log(
+        let r = self.log(
             "world/falling/path",
             &rerun::LineStrips2D::new([self.path.clone()])
                 .with_radii([0.03f32])
                 .with_colors([rgb(RELEASED)]),
         );
         self.check(r);
-        let r = self.rec.log(
+        let r = self.log(
             "log/ca",
             &rerun::TextLog::new(text).with_level(rule.label()),
         );
@@ -468,10 +591,13 @@ impl Observer for Recorder {
 
     fn disk_deposited(&mut self, particle: usize, bed: &Bed) {
         self.falling = false;
+        for i in self.deposited_at.len()..bed.len() {
+            self.deposited_at.push(bed.pos[i]);
+        }
         self.rec.set_time_sequence("particle", particle as i64);
         if self.level >= Level::Steps {
             // The disk now belongs to the bed: no falling disk until the next.
-            let r = self.rec.log("world/falling", &rerun::Clear::recursive());
+            let r = self.log("world/falling", &rerun::Clear::recursive());
             self.check(r);
         }
         let colors = (self.colors.len() == bed.n_deposited()).then(|| self.colors.clone());
@@ -484,14 +610,12 @@ impl Observer for Recorder {
         if particle % self.metrics_every == 0 {
             let m = crate::metrics::measure(bed, self.d, 1e-3 * self.d);
             if let Some(rho) = m.rho {
-                let r = self.rec.log("metrics/rho", &rerun::Scalars::new([rho]));
+                let r = self.log("metrics/rho", &rerun::Scalars::new([rho]));
                 self.check(r);
             }
-            let r = self.rec.log("metrics/z", &rerun::Scalars::new([m.z]));
+            let r = self.log("metrics/z", &rerun::Scalars::new([m.z]));
             self.check(r);
-            let r = self
-                .rec
-                .log("metrics/anisotropy", &rerun::Scalars::new([m.anisotropy]));
+            let r = self.log("metrics/anisotropy", &rerun::Scalars::new([m.anisotropy]));
             self.check(r);
         }
     }
@@ -504,7 +628,7 @@ impl Observer for Recorder {
         let bed = v.bed;
         // Keep the state of this step: the frame logged when the disk is
         // deposited shows it.
-        self.colors = state_colors(v, self.rest_speed);
+        self.colors = state_colors(v, self.rest_speed, &self.deposited_at, self.d);
         self.contacts.clear();
         self.contacts.extend_from_slice(v.contacts);
         if self.level < Level::Steps {
@@ -519,7 +643,7 @@ impl Observer for Recorder {
             ("solver/kinetic_energy", v.kinetic_energy),
             ("solver/max_speed", v.max_speed),
         ] {
-            let r = self.rec.log(name, &rerun::Scalars::new([x]));
+            let r = self.log(name, &rerun::Scalars::new([x]));
             self.check(r);
         }
         let newest = bed.len() - 1;
@@ -555,9 +679,7 @@ impl Observer for Recorder {
         self.sweep += 1;
         self.logged.sweeps += 1;
         self.rec.set_time_sequence("sweep", self.sweep as i64);
-        let r = self
-            .rec
-            .log("solver/gs_residual", &rerun::Scalars::new([v.residual]));
+        let r = self.log("solver/gs_residual", &rerun::Scalars::new([v.residual]));
         self.check(r);
     }
 
@@ -568,17 +690,17 @@ impl Observer for Recorder {
         self.logged.newton_iterations += 1;
         self.rec
             .set_time_sequence("newton_iteration", self.logged.newton_iterations as i64);
-        let r = self.rec.log(
+        let r = self.log(
             "solver/newton/residual",
             &rerun::Scalars::new([it.residual]),
         );
         self.check(r);
-        let r = self.rec.log(
+        let r = self.log(
             "solver/newton/status_changes",
             &rerun::Scalars::new([it.status_changes as f64]),
         );
         self.check(r);
-        let r = self.rec.log(
+        let r = self.log(
             "solver/newton/step_length",
             &rerun::Scalars::new([it.step_length]),
         );
@@ -586,17 +708,26 @@ impl Observer for Recorder {
     }
 
     fn phase(&mut self, name: &str, _bed: &Bed) {
-        let r = self
-            .rec
-            .log("log/events", &rerun::TextLog::new(name.to_string()));
+        let r = self.log("log/events", &rerun::TextLog::new(name.to_string()));
         self.check(r);
     }
 
     fn run_finished(&mut self, bed: &Bed) {
-        self.log_bed(bed, None);
-        let r = self
-            .rec
-            .log("log/events", &rerun::TextLog::new("run finished"));
+        // The final bed at rest, each disk shaded by how far it moved since
+        // its deposition (all grey for CA; the rearrangements for CD).
+        let colors = (bed.n_fixed..bed.len())
+            .map(|i| {
+                rgb(shifted(
+                    &self.deposited_at,
+                    i,
+                    bed.pos[i],
+                    self.d,
+                    bed.width,
+                ))
+            })
+            .collect();
+        self.log_bed(bed, Some(colors));
+        let r = self.log("log/events", &rerun::TextLog::new("run finished"));
         self.check(r);
     }
 

@@ -6,6 +6,7 @@ mod common;
 
 use common::{fails_with, granrec, tmpdir};
 use std::path::PathBuf;
+use std::process::Command;
 
 #[test]
 fn out_of_range_flags_name_their_field() {
@@ -249,4 +250,41 @@ fn statics_flag_reports_whether_the_packing_must_rearrange() {
     assert!(plain.get("statics").is_none());
     let table = granrec(&["--theta-c", "85", "--statics"]);
     assert!(String::from_utf8_lossy(&table.stdout).contains("inadmissible"));
+}
+
+/// Progress bars are for a person at a terminal: with stderr a pipe, or
+/// with `-q` on a terminal, nothing of them is written; on a terminal
+/// (a pseudo-terminal from `script`) the bar counts the disks.
+#[test]
+fn progress_bars_only_on_a_terminal_and_never_with_quiet() {
+    for q in [false, true] {
+        let mut args = vec!["--method", "cd", "--particles", "30", "--width", "8"];
+        if q {
+            args.push("-q");
+        }
+        let out = granrec(&args);
+        assert!(out.status.success());
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            !err.contains("disks") && !err.contains('\r'),
+            "-q {q}: {err:?}"
+        );
+    }
+    let bin = env!("CARGO_BIN_EXE_granrec");
+    let tty = |extra: &str| -> String {
+        let cmd = format!("{bin} --method cd --particles 30 --width 8 {extra} >/dev/null");
+        let out = Command::new("script")
+            .args(["-qec", &cmd, "/dev/null"])
+            .output()
+            .expect("util-linux script gives the test a terminal");
+        assert!(out.status.success(), "{cmd}");
+        String::from_utf8_lossy(&out.stdout).into_owned()
+    };
+    let shown = tty("");
+    assert!(
+        shown.contains("/30 disks"),
+        "no bar on a terminal: {shown:?}"
+    );
+    let quiet = tty("-q");
+    assert!(!quiet.contains("disks"), "a bar with -q: {quiet:?}");
 }

@@ -12,8 +12,10 @@ fn json(p: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
 }
 
-fn run_ok(args: &[&str]) {
-    let out = granrec(args);
+/// Runs granrec with `common` then `more` and asserts it succeeded.
+fn run_ok(common: &[&str], more: &[&str]) {
+    let args = [common, more].concat();
+    let out = granrec(&args);
     assert!(
         out.status.success(),
         "{args:?}: {}",
@@ -43,27 +45,47 @@ fn csv_rows(p: &Path) -> Vec<Vec<String>> {
 fn a_packing_read_back_relaxes_as_the_one_deposited_in_the_run() {
     let d = tmpdir("packing-roundtrip");
     let bed = d.join("bed.csv");
-    let common = ["--particles", "150", "--width", "16", "--seed", "3", "--theta-c", "40", "-q"];
-    let mut a = common.to_vec();
-    a.extend(["--method", "ca", "--packing-out", bed.to_str().unwrap()]);
-    run_ok(&a);
+    let common = [
+        "--particles",
+        "150",
+        "--width",
+        "16",
+        "--seed",
+        "3",
+        "--theta-c",
+        "40",
+        "-q",
+    ];
+    let (direct, read) = (d.join("direct.json"), d.join("read.json"));
+    let (bed_s, direct_s, read_s) = (
+        bed.to_str().unwrap(),
+        direct.to_str().unwrap(),
+        read.to_str().unwrap(),
+    );
+    run_ok(&common, &["--method", "ca", "--packing-out", bed_s]);
     // ca-relax of the same seed deposits that packing itself, then relaxes it.
-    let direct = d.join("direct.json");
-    let mut a = common.to_vec();
-    a.extend(["--method", "ca-relax", "--metrics-json", direct.to_str().unwrap()]);
-    run_ok(&a);
-    let read = d.join("read.json");
-    let mut a = common.to_vec();
-    a.extend(["--method", "ca-relax", "--packing-in", bed.to_str().unwrap()]);
-    a.extend(["--metrics-json", read.to_str().unwrap()]);
-    run_ok(&a);
+    run_ok(
+        &common,
+        &["--method", "ca-relax", "--metrics-json", direct_s],
+    );
+    run_ok(
+        &common,
+        &[
+            "--method",
+            "ca-relax",
+            "--packing-in",
+            bed_s,
+            "--metrics-json",
+            read_s,
+        ],
+    );
     let (direct, read) = (json(&direct), json(&read));
     assert!(read["cd"]["steps"].as_u64().unwrap() > 0);
     assert_eq!(physics(direct), physics(read));
 }
 
 /// With the exact (Newton) step solver: Gauss–Seidel's inexact steps let
-/// the same bed creep by 3e-3 d before it counts as at rest.
+/// the same bed creep (by millidiameters) before it counts as at rest.
 #[test]
 fn relaxing_a_ca_bed_at_90_degrees_moves_nothing_and_keeps_its_metrics() {
     let d = tmpdir("packing-90");
@@ -71,17 +93,45 @@ fn relaxing_a_ca_bed_at_90_degrees_moves_nothing_and_keeps_its_metrics() {
     let scene = d.join("newton.toml");
     std::fs::write(&scene, "[cd]\nsolver = \"newton\"\n").unwrap();
     let common = [
-        "--scene", scene.to_str().unwrap(), "--particles", "120", "--width", "12", "--seed", "1",
-        "--theta-c", "90", "-q",
+        "--scene",
+        scene.to_str().unwrap(),
+        "--particles",
+        "120",
+        "--width",
+        "12",
+        "--seed",
+        "1",
+        "--theta-c",
+        "90",
+        "-q",
     ];
-    let mut a = common.to_vec();
-    a.extend(["--method", "ca", "--packing-out", bed.to_str().unwrap()]);
-    a.extend(["--metrics-json", ca.to_str().unwrap()]);
-    run_ok(&a);
-    let mut a = common.to_vec();
-    a.extend(["--method", "ca-relax", "--packing-in", bed.to_str().unwrap()]);
-    a.extend(["--metrics-json", relaxed.to_str().unwrap()]);
-    run_ok(&a);
+    let (bed_s, ca_s, relaxed_s) = (
+        bed.to_str().unwrap(),
+        ca.to_str().unwrap(),
+        relaxed.to_str().unwrap(),
+    );
+    run_ok(
+        &common,
+        &[
+            "--method",
+            "ca",
+            "--packing-out",
+            bed_s,
+            "--metrics-json",
+            ca_s,
+        ],
+    );
+    run_ok(
+        &common,
+        &[
+            "--method",
+            "ca-relax",
+            "--packing-in",
+            bed_s,
+            "--metrics-json",
+            relaxed_s,
+        ],
+    );
     let (ca, relaxed) = (json(&ca), json(&relaxed));
     let r = &relaxed["relaxation"];
     assert!(
@@ -104,16 +154,30 @@ fn relaxing_a_ca_bed_at_90_degrees_moves_nothing_and_keeps_its_metrics() {
 fn the_xyz_file_holds_the_csv_packing_in_its_box() {
     let d = tmpdir("packing-xyz");
     let (csv, xyz) = (d.join("bed.csv"), d.join("bed.xyz"));
-    run_ok(&[
-        "--particles", "40", "--width", "8", "-q", "--packing-out", csv.to_str().unwrap(),
-        "--packing-out", xyz.to_str().unwrap(),
-    ]);
+    run_ok(
+        &[],
+        &[
+            "--particles",
+            "40",
+            "--width",
+            "8",
+            "-q",
+            "--packing-out",
+            csv.to_str().unwrap(),
+            "--packing-out",
+            xyz.to_str().unwrap(),
+        ],
+    );
     let rows = csv_rows(&csv);
     let text = std::fs::read_to_string(&xyz).unwrap();
     let lines: Vec<&str> = text.lines().collect();
     assert_eq!(lines[0].parse::<usize>().unwrap(), rows.len());
     assert_eq!(rows.len(), 48, "8 substrate disks and 40 deposited");
-    assert!(lines[1].starts_with("Lattice=\"0.08 0 0 0 "), "{}", lines[1]);
+    assert!(
+        lines[1].starts_with("Lattice=\"0.08 0 0 0 "),
+        "{}",
+        lines[1]
+    );
     assert!(lines[1].contains("Properties=id:I:1:pos:R:3:radius:R:1:fixed:I:1"));
     assert_eq!(lines.len(), rows.len() + 2);
     for (l, row) in lines[2..].iter().zip(&rows) {
@@ -128,17 +192,39 @@ fn the_xyz_file_holds_the_csv_packing_in_its_box() {
 #[test]
 fn written_contact_impulses_balance_every_deposited_disk() {
     let d = tmpdir("packing-contacts");
-    let (bed, contacts, out) = (d.join("bed.csv"), d.join("contacts.csv"), d.join("out.json"));
-    run_ok(&[
-        "--method", "cd", "--particles", "40", "--width", "8", "--theta-c", "40", "-q",
-        "--packing-out", bed.to_str().unwrap(), "--contacts-out", contacts.to_str().unwrap(),
-        "--metrics-json", out.to_str().unwrap(),
-    ]);
+    let (bed, contacts, out) = (
+        d.join("bed.csv"),
+        d.join("contacts.csv"),
+        d.join("out.json"),
+    );
+    run_ok(
+        &[],
+        &[
+            "--method",
+            "cd",
+            "--particles",
+            "40",
+            "--width",
+            "8",
+            "--theta-c",
+            "40",
+            "-q",
+            "--packing-out",
+            bed.to_str().unwrap(),
+            "--contacts-out",
+            contacts.to_str().unwrap(),
+            "--metrics-json",
+            out.to_str().unwrap(),
+        ],
+    );
     let out = json(&out);
     let scene = &out["scene"];
     let r = scene["disks"]["diameter_m"].as_f64().unwrap() / 2.0;
     let m = scene["disks"]["density"].as_f64().unwrap() * std::f64::consts::PI * r * r;
-    let (g, dt) = (scene["cd"]["gravity"].as_f64().unwrap(), scene["cd"]["dt"].as_f64().unwrap());
+    let (g, dt) = (
+        scene["cd"]["gravity"].as_f64().unwrap(),
+        scene["cd"]["dt"].as_f64().unwrap(),
+    );
     let disks = csv_rows(&bed);
     let n = disks.len();
     let num = |s: &str| s.parse::<f64>().unwrap();
@@ -174,10 +260,15 @@ fn written_contact_impulses_balance_every_deposited_disk() {
         let f = (net[i][0].powi(2) + (net[i][1] - w).powi(2)).sqrt() / w;
         worst = worst.max(f).max((net[i][2] / (w * r)).abs());
     }
-    let reported = out["cd"]["final_force_imbalance"].as_f64().unwrap()
+    let reported = out["cd"]["final_force_imbalance"]
+        .as_f64()
+        .unwrap()
         .max(out["cd"]["final_torque_imbalance"].as_f64().unwrap());
     assert!(reported < 1e-2, "the run's own end state: {reported}");
-    assert!(worst <= 1.01 * reported + 1e-9, "imbalance {worst} m g, the run reports {reported}");
+    assert!(
+        worst <= 1.01 * reported + 1e-9,
+        "imbalance {worst} m g, the run reports {reported}"
+    );
 }
 
 #[test]
@@ -195,19 +286,49 @@ fn malformed_packing_files_are_one_line_errors_naming_the_line() {
         )
     };
     let ok = "x,y,r,fixed\n0.005,0.005,0.005,1\n0.015,0.005,0.005,1\n";
-    relax(&write("nan.csv", &format!("{ok}0.01,abc,0.005,0\n")), "line 4: y `abc` is not a finite number");
-    relax(&write("neg.csv", &format!("{ok}0.01,0.02,-0.005,0\n")), "line 4: radius -0.005 is not positive");
-    relax(&write("out.csv", &format!("{ok}0.5,0.02,0.005,0\n")), "line 4: x = 0.5 m is outside the box");
+    relax(
+        &write("nan.csv", &format!("{ok}0.01,abc,0.005,0\n")),
+        "line 4: y `abc` is not a finite number",
+    );
+    relax(
+        &write("neg.csv", &format!("{ok}0.01,0.02,-0.005,0\n")),
+        "line 4: radius -0.005 is not positive",
+    );
+    relax(
+        &write("out.csv", &format!("{ok}0.5,0.02,0.005,0\n")),
+        "line 4: x = 0.5 m is outside the box",
+    );
     relax(&write("fields.csv", &format!("{ok}0.01,0.02\n")), "line: 4");
-    relax(&write("fixed.csv", &format!("{ok}0.01,0.02,0.005,maybe\n")), "line 4: fixed `maybe`");
-    relax(&write("nocol.csv", "x,y,fixed\n0.005,0.005,1\n"), "no column `r`");
-    relax(&write("overlap.csv", &format!("{ok}0.01,0.012,0.005,0\n")), "line 4: the disk overlaps the disk of line");
-    relax(&write("nofixed.csv", "x,y,r\n0.01,0.02,0.005\n"), "no fixed disk");
+    relax(
+        &write("fixed.csv", &format!("{ok}0.01,0.02,0.005,maybe\n")),
+        "line 4: fixed `maybe`",
+    );
+    relax(
+        &write("nocol.csv", "x,y,fixed\n0.005,0.005,1\n"),
+        "no column `r`",
+    );
+    relax(
+        &write("overlap.csv", &format!("{ok}0.01,0.012,0.005,0\n")),
+        "line 4: the disk overlaps the disk of line",
+    );
+    relax(
+        &write("nofixed.csv", "x,y,r\n0.01,0.02,0.005\n"),
+        "no fixed disk",
+    );
     relax(&write("nofree.csv", ok), "no free disk");
-    relax(d.join("missing.csv").to_str().unwrap(), "cannot read packing file");
+    relax(
+        d.join("missing.csv").to_str().unwrap(),
+        "cannot read packing file",
+    );
     let good = write("good.csv", &format!("{ok}0.01,0.0137,0.005,0\n"));
-    fails_with(&["--method", "cd", "--packing-in", &good], "--packing-in needs --method ca-relax");
-    fails_with(&["--packing-out", d.join("bed.txt").to_str().unwrap()], "name it .csv");
+    fails_with(
+        &["--method", "cd", "--packing-in", &good],
+        "--packing-in needs --method ca-relax",
+    );
+    fails_with(
+        &["--packing-out", d.join("bed.txt").to_str().unwrap()],
+        "name it .csv",
+    );
     // A bad output name fails before any work and leaves no file.
     assert!(!d.join("bed.txt").exists());
 }

@@ -269,3 +269,47 @@ fn sweep_curves_go_to_rerun_as_plots() {
         assert_eq!(rows[&format!("curves/{q}/ca_sem")], 4);
     }
 }
+
+/// `granrec compare`: both methods in one file, each under its own tree,
+/// the same number of `particle` rows, and the very runs headless mode
+/// makes (metrics bit-identical).
+#[test]
+fn a_comparison_records_both_methods_as_their_headless_runs() {
+    let mut s = Scene::default();
+    s.disks.count = 40;
+    s.box_.width_d = 8.0;
+    s.theta_c_deg = 40.0;
+    s.release.seed = 5;
+    let path = tmp("compare.rrd");
+    let args = granrec::record::RecordArgs {
+        save: Some(path.clone()),
+        ..Default::default()
+    };
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let runs =
+        granrec::compare::run(&s, &[Method::Ca, Method::Cd], &args, None, true, stop).unwrap();
+    let (rows, timelines) = read_back(&path);
+    assert!(timelines.iter().any(|t| t == "particle"), "{timelines:?}");
+    for (scene, out) in &runs {
+        let m = scene.method.name();
+        let logged = out.recording.as_ref().unwrap();
+        assert_eq!(rows.get(&format!("{m}/log/release")), Some(&40), "{m}");
+        assert_eq!(
+            rows.get(&format!("{m}/world/bed")).copied(),
+            Some(logged.bed_frames as usize),
+            "{m}"
+        );
+        assert!(!rows.contains_key("world/bed"), "an unprefixed entity");
+        let headless = run(scene, &mut ()).unwrap();
+        let strip = |o: &granrec::deposition::RunOutput| {
+            let mut v: serde_json::Value =
+                serde_json::from_str(&granrec::report::to_json(scene, o)).unwrap();
+            let o = v.as_object_mut().unwrap();
+            o.remove("wall_s");
+            o.remove("recording");
+            v
+        };
+        assert_eq!(strip(out), strip(&headless), "{m}");
+    }
+    assert_eq!(runs.len(), 2);
+}

@@ -122,4 +122,3 @@ pub fn fails_with(args: &[&str], needle: &str) {
     );
     assert!(err.starts_with("granrec: error: "), "{err}");
 }
-
