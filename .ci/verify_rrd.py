@@ -22,9 +22,12 @@ def main() -> int:
     info = json.load(open(meta))
     all_rows: Counter = Counter()
     timelines = set()
+    entity_timelines: dict = {}
     for chunk in rrx.RrdReader(rrd).stream():
-        all_rows[str(chunk.entity_path).lstrip("/")] += chunk.num_rows
+        path = str(chunk.entity_path).lstrip("/")
+        all_rows[path] += chunk.num_rows
         timelines.update(chunk.timeline_names)
+        entity_timelines.setdefault(path, set()).update(chunk.timeline_names)
     failures = []
 
     def expect(what, got, want):
@@ -43,7 +46,9 @@ def main() -> int:
             print(f" {prefix}")
             rows = Counter({k[len(prefix):]: n for k, n in all_rows.items() if k.startswith(prefix)})
             expect(f"{method}: an entity tree", len(rows) > 0, True)
-            check(run, rows, timelines, expect)
+            # The timelines this method's own entities are logged on.
+            own = set().union(*(t for k, t in entity_timelines.items() if k.startswith(prefix)))
+            check(run, rows, own, expect)
             particles.add(rows["log/release"])
         expect("the same number of particles for every method", len(particles), 1)
     print("PASS" if not failures else f"FAIL: {failures}")

@@ -996,8 +996,8 @@ fn write_file(path: &Path, csv: Csv) -> Result<()> {
 
 /// Runs the suite and writes `out/bench.md`, `out/bench/*.csv` and
 /// `out/bench/pareto.png`. The Markdown is written last, so an interrupted
-/// run never leaves a page that mixes two runs.
-/// Runs the suite into `out`; `progress` draws a bar of the tables done.
+/// run never leaves a page that mixes two runs. `progress` draws a bar of
+/// the tables done.
 pub fn run(size: &Size, quick: bool, out: &Path, progress: bool) -> Result<Report> {
     std::fs::create_dir_all(out.join("bench"))
         .with_context(|| format!("cannot create {}", out.join("bench").display()))?;

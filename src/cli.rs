@@ -337,9 +337,27 @@ pub fn run_one(args: &RunArgs) -> Result<()> {
         .as_deref()
         .map(|p| crate::packing::read_csv(p, &scene))
         .transpose()?;
+    // No two outputs may be one file: the last would silently win.
+    let mut outputs: Vec<&std::path::Path> = Vec::new();
+    outputs.extend(args.metrics_json.as_deref());
+    outputs.extend(args.packing_out.iter().map(|p| p.as_path()));
+    outputs.extend(args.contacts_out.as_deref());
+    #[cfg(feature = "rerun")]
+    outputs.extend(args.record.save.as_deref());
+    crate::output::distinct(&outputs)?;
     // Open outputs before the work, so a bad path costs nothing.
     let json = args.metrics_json.as_deref().map(Sink::create).transpose()?;
-    let json_to_stdout = matches!(json, Some(Sink::Stdout));
+    // Standard output carries a data stream: the table goes to stderr.
+    #[cfg(feature = "rerun")]
+    let stream_to_stdout = args.record.stdout;
+    #[cfg(not(feature = "rerun"))]
+    let stream_to_stdout = false;
+    let json_to_stdout = matches!(json, Some(Sink::Stdout))
+        || stream_to_stdout
+        || args
+            .contacts_out
+            .as_deref()
+            .is_some_and(|p| p.as_os_str() == "-");
     let mut packings = Vec::new();
     for p in &args.packing_out {
         let f = crate::packing::Format::of(p)?;

@@ -51,6 +51,9 @@ pub fn run(
             Ok(s)
         })
         .collect::<Result<_>>()?;
+    let mut outputs: Vec<&std::path::Path> = metrics_json.into_iter().collect();
+    outputs.extend(record.save.as_deref());
+    crate::output::distinct(&outputs)?;
     let json = metrics_json.map(Sink::create).transpose()?;
     let id = format!(
         "granrec-compare-{}-{}-{}",
@@ -83,7 +86,8 @@ pub fn run(
         runs.push((s, out));
     }
     if !quiet {
-        let to_stderr = matches!(json, Some(Sink::Stdout));
+        // Standard output may carry the recording or the JSON.
+        let to_stderr = matches!(json, Some(Sink::Stdout)) || record.stdout;
         for (s, out) in &runs {
             let t = report::table(s, out);
             if to_stderr {

@@ -359,9 +359,8 @@ pub fn log_curves(groups: &[Group], rec: &rerun::RecordingStream) -> Result<()> 
 /// Writes every figure and its CSV into `out`; returns the files written.
 /// All or nothing: the files are made in a temporary directory beside
 /// `out` and moved into `out` only once every one of them is written, so a
-/// failure leaves `out` as it was (not even created).
-/// Writes every figure (PNG and CSV) from `results` into `final_out`;
-/// `progress` draws a bar of the figures written.
+/// failure leaves `out` as it was (not even created). `progress` draws a
+/// count of the figures written.
 pub fn write_all(results: &Path, final_out: &Path, progress: bool) -> Result<Vec<String>> {
     register_font();
     // Read and check the results before creating anything.

@@ -156,7 +156,9 @@ impl std::fmt::Display for Interrupted {
 
 impl std::error::Error for Interrupted {}
 
-/// Headless: nothing is observed and nothing is paid.
+/// Headless: nothing is observed and nothing is paid (the command line's
+/// headless runs add only `progress::RunProgress`: a branch per disk and
+/// per step while its bar is hidden).
 impl Observer for () {}
 
 impl<O: Observer + ?Sized> Observer for &mut O {

@@ -145,6 +145,22 @@ impl Sink {
     }
 }
 
+/// Fails if two of the output paths name the same file (or both are `-`).
+pub fn distinct(paths: &[&Path]) -> Result<()> {
+    let mut seen = std::collections::HashSet::new();
+    for p in paths {
+        // A link and the file it names are one output.
+        let file = resolve(p).unwrap_or_else(|_| p.to_path_buf());
+        let key = std::path::absolute(&file).unwrap_or(file);
+        anyhow::ensure!(
+            seen.insert(key),
+            "{} is given as two outputs: name each output file once",
+            p.display()
+        );
+    }
+    Ok(())
+}
+
 /// A CSV table built in memory through a real CSV writer: a field holding a
 /// comma, a quote or a newline is quoted, and every row must have the
 /// header's number of fields (an error otherwise).

@@ -150,8 +150,12 @@ pub fn read_csv(path: &Path, scene: &Scene) -> Result<Bed> {
     let name = path.display();
     let file =
         std::fs::File::open(path).with_context(|| format!("cannot read packing file {name}"))?;
+    // Flexible, so a short row reaches the field checks below and is named
+    // by its line; `#` lines are comments.
     let mut rdr = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
+        .flexible(true)
+        .comment(Some(b'#'))
         .from_reader(file);
     let header = rdr
         .headers()
@@ -185,24 +189,39 @@ pub fn read_csv(path: &Path, scene: &Scene) -> Result<Bed> {
             .and_then(|r| r.position())
             .map_or(k as u64 + 2, |p| p.line());
         let rec = rec.map_err(|e| anyhow::anyhow!("packing file {name}: {e}"))?;
-        let num = |c: usize, what: &str| -> Result<f64> {
+        if rec.iter().all(str::is_empty) {
+            continue;
+        }
+        let field = |c: usize, what: &str| -> Result<f64> {
             let f = rec.get(c).unwrap_or("");
             match f.parse::<f64>() {
                 Ok(v) if v.is_finite() => Ok(v),
                 _ => bail!("packing file {name} line {line}: {what} `{f}` is not a finite number"),
             }
         };
-        let (x, y, r) = (num(cx, "x")?, num(cy, "y")?, num(cr, "r")?);
+        let (x, y, r) = (field(cx, "x")?, field(cy, "y")?, field(cr, "r")?);
         if r <= 0.0 {
             bail!("packing file {name} line {line}: radius {r} is not positive");
+        }
+        // The scene's disk size sets the solver's tolerances and the units
+        // of the metrics: a packing of other disks (or in other units) would
+        // be relaxed and measured wrongly.
+        let r0 = scene.radius();
+        if (r - r0).abs() > 1e-6 * r0 {
+            bail!(
+                "packing file {name} line {line}: radius {r} m is not the scene's disk radius {r0} m (set disks.diameter_m in a scene file)"
+            );
+        }
+        if y.abs() > 1e5 * scene.diameter() {
+            bail!(
+                "packing file {name} line {line}: y = {} m is more than 1e5 diameters from y = 0",
+                num(y)
+            );
         }
         if !(0.0..=width).contains(&x) {
             bail!(
                 "packing file {name} line {line}: x = {x} m is outside the box [0, {width}] m (set --width)"
             );
-        }
-        if floor && y < r * (1.0 - 1e-9) {
-            bail!("packing file {name} line {line}: the disk at y = {y} m cuts the floor y = 0");
         }
         let is_fixed = match cf.map(|c| rec.get(c).unwrap_or("")) {
             None => false,

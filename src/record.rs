@@ -484,6 +484,9 @@ fn rgb(c: [u8; 3]) -> rerun::Color {
 
 impl Observer for Recorder {
     fn run_started(&mut self, scene: &Scene, bed: &Bed) {
+        // A run starts at time zero on every timeline, also after another
+        // run in the same stream (`granrec compare`).
+        self.rec.reset_time();
         self.deposited_at.clone_from(&bed.pos);
         let w = (bed.width / self.d) as f32;
         let top = -((scene.count() as f64 / scene.box_.width_d) * 1.6 + 4.0) as f32;

@@ -288,3 +288,26 @@ fn progress_bars_only_on_a_terminal_and_never_with_quiet() {
     let quiet = tty("-q");
     assert!(!quiet.contains("disks"), "a bar with -q: {quiet:?}");
 }
+
+/// `granrec compare` needs somewhere to record, and each method once; a bad
+/// flag costs nothing and leaves no file.
+#[cfg(feature = "rerun")]
+#[test]
+fn compare_needs_a_recording_and_each_method_once() {
+    let d = tmpdir("compare");
+    fails_with(&["compare", "--particles", "5"], "compare records its runs");
+    let rrd = d.join("cmp.rrd");
+    let rrd = rrd.to_str().unwrap();
+    fails_with(
+        &["compare", "--methods", "ca,cd,ca", "--save", rrd],
+        "--methods: each method once",
+    );
+    fails_with(
+        &["compare", "--theta-c", "95", "--save", rrd],
+        "theta_c_deg",
+    );
+    assert!(
+        !d.join("cmp.rrd").exists(),
+        "a failed compare left a recording"
+    );
+}

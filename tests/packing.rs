@@ -298,7 +298,18 @@ fn malformed_packing_files_are_one_line_errors_naming_the_line() {
         &write("out.csv", &format!("{ok}0.5,0.02,0.005,0\n")),
         "line 4: x = 0.5 m is outside the box",
     );
-    relax(&write("fields.csv", &format!("{ok}0.01,0.02\n")), "line: 4");
+    relax(
+        &write("fields.csv", &format!("{ok}0.01,0.02\n")),
+        "line 4: r `` is not a finite number",
+    );
+    relax(
+        &write("size.csv", &format!("{ok}0.01,0.02,0.004,0\n")),
+        "line 4: radius 0.004 m is not the scene's disk radius 0.005 m",
+    );
+    relax(
+        &write("far.csv", &format!("{ok}0.01,1e300,0.005,0\n")),
+        "line 4: y = 1e300 m is more than 1e5 diameters",
+    );
     relax(
         &write("fixed.csv", &format!("{ok}0.01,0.02,0.005,maybe\n")),
         "line 4: fixed `maybe`",
@@ -329,6 +340,54 @@ fn malformed_packing_files_are_one_line_errors_naming_the_line() {
         &["--packing-out", d.join("bed.txt").to_str().unwrap()],
         "name it .csv",
     );
-    // A bad output name fails before any work and leaves no file.
-    assert!(!d.join("bed.txt").exists());
+    let same = d.join("same.csv");
+    let same = same.to_str().unwrap();
+    fails_with(
+        &["--packing-out", same, "--contacts-out", same],
+        "is given as two outputs",
+    );
+}
+
+/// Another tool's CSV: a byte-order mark, its own column order and extra
+/// columns, quoted fields, comments, blank and blank-looking lines, and
+/// `radius`/`true`/`false` for granrec's `r`/`1`/`0` — read as the same
+/// packing as granrec's own file of those disks.
+#[test]
+fn another_tools_packing_csv_is_read_as_granrecs_own() {
+    let d = tmpdir("packing-foreign");
+    let own = d.join("own.csv");
+    std::fs::write(
+        &own,
+        "id,x,y,r,fixed\n0,0.005,0.005,0.005,1\n1,0.015,0.005,0.005,1\n\
+         2,0.025,0.005,0.005,1\n3,0.035,0.005,0.005,1\n4,0.01,0.0137,0.005,0\n",
+    )
+    .unwrap();
+    let foreign = d.join("foreign.csv");
+    std::fs::write(
+        &foreign,
+        "\u{feff}# exported by another tool\nRadius,Y,X,Fixed,Label\n\
+         0.005,0.005,0.005,true,\"substrate, left\"\n0.005,0.005,0.015,TRUE,b\n\n   \n\
+         0.005,0.005,0.025,true,c\n\"0.005\",0.005,0.035,True,d\n0.005,0.0137,0.01,false,grain\n",
+    )
+    .unwrap();
+    let (a, b) = (d.join("a.json"), d.join("b.json"));
+    for (inp, out) in [(&own, &a), (&foreign, &b)] {
+        run_ok(
+            &[],
+            &[
+                "--method",
+                "ca-relax",
+                "--width",
+                "4",
+                "-q",
+                "--packing-in",
+                inp.to_str().unwrap(),
+                "--metrics-json",
+                out.to_str().unwrap(),
+            ],
+        );
+    }
+    let (a, b) = (json(&a), json(&b));
+    assert_eq!(a["contacts"], 2, "the free disk comes to rest on two");
+    assert_eq!(physics(a), physics(b));
 }

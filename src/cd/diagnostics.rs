@@ -18,7 +18,7 @@ pub struct StepStats {
     pub cg_iterations: u64,
     pub residual: f64,
     /// Largest violation of a contact law left by the step, in g·dt (see
-    /// [`Solver::law_residual`]): what the stopping rule does not see.
+    /// `Solver::law_residual`): what the stopping rule does not see.
     pub law_residual: f64,
     pub converged: bool,
     pub contacts: usize,
