@@ -352,7 +352,7 @@ pub fn run_one(args: &RunArgs) -> Result<()> {
     let stream_to_stdout = args.record.stdout;
     #[cfg(not(feature = "rerun"))]
     let stream_to_stdout = false;
-    let json_to_stdout = matches!(json, Some(Sink::Stdout))
+    let table_to_stderr = matches!(json, Some(Sink::Stdout))
         || stream_to_stdout
         || args
             .contacts_out
@@ -372,7 +372,7 @@ pub fn run_one(args: &RunArgs) -> Result<()> {
     }
     if !args.quiet {
         let t = report::table(&scene, &out);
-        if json_to_stdout {
+        if table_to_stderr {
             eprint!("{t}")
         } else {
             print!("{t}")
@@ -446,14 +446,7 @@ fn run_recorded(
     let logged = rec.finish()?;
     let mut out = out;
     if let Ok(o) = &mut out {
-        o.recording = Some(crate::report::RecordingInfo {
-            level: format!("{:?}", args.record.level()).to_lowercase(),
-            particles: logged.particles,
-            steps: logged.steps,
-            sweeps: logged.sweeps,
-            newton_iterations: logged.newton_iterations,
-            bed_frames: logged.bed_frames,
-        });
+        o.recording = Some(logged.info(args.record.level()));
     }
     if let (Some(p), Ok(_)) = (&args.record.save, &out) {
         let size = std::fs::metadata(p).map(|m| m.len()).unwrap_or(0);

@@ -11,7 +11,7 @@ use crate::observer::Tee;
 use crate::output::Sink;
 use crate::progress::{RunProgress, wanted};
 use crate::record::{RecordArgs, Recorder, compare_blueprint};
-use crate::report::{self, RecordingInfo};
+use crate::report;
 use crate::scene::{Method, Scene};
 use anyhow::Result;
 use std::sync::Arc;
@@ -75,14 +75,7 @@ pub fn run(
         }
         let logged = rec.finish()?;
         let mut out = out?;
-        out.recording = Some(RecordingInfo {
-            level: format!("{:?}", record.level()).to_lowercase(),
-            particles: logged.particles,
-            steps: logged.steps,
-            sweeps: logged.sweeps,
-            newton_iterations: logged.newton_iterations,
-            bed_frames: logged.bed_frames,
-        });
+        out.recording = Some(logged.info(record.level()));
         runs.push((s, out));
     }
     if !quiet {

@@ -201,7 +201,7 @@ pub fn compare_blueprint(methods: &[&str], follow: bool) -> rerun::blueprint::Bl
             plot("a against disks", "anisotropy"),
             TextLogView::new("events")
                 .with_origin("/")
-                .with_contents(methods.iter().flat_map(|m| [format!("+ /{m}/log/**")]))
+                .with_contents(methods.iter().map(|m| format!("+ /{m}/log/**")))
                 .into(),
         ])
         .into(),
@@ -253,6 +253,20 @@ pub struct Logged {
     pub newton_iterations: u64,
     pub bed_frames: u64,
     pub contact_frames: u64,
+}
+
+impl Logged {
+    /// What the run's report says of its recording, at `level`.
+    pub fn info(&self, level: Level) -> crate::report::RecordingInfo {
+        crate::report::RecordingInfo {
+            level: format!("{level:?}").to_lowercase(),
+            particles: self.particles,
+            steps: self.steps,
+            sweeps: self.sweeps,
+            newton_iterations: self.newton_iterations,
+            bed_frames: self.bed_frames,
+        }
+    }
 }
 
 /// The Rerun observer.
@@ -348,16 +362,21 @@ impl Recorder {
         self
     }
 
+    /// The entity path `path` under this recorder's prefix.
+    fn entity<'a>(&self, path: &'a str) -> std::borrow::Cow<'a, str> {
+        if self.prefix.is_empty() {
+            path.into()
+        } else {
+            format!("{}{path}", self.prefix).into()
+        }
+    }
+
     fn log<A: ?Sized + rerun::AsComponents>(
         &self,
         path: &str,
         a: &A,
     ) -> rerun::RecordingStreamResult<()> {
-        if self.prefix.is_empty() {
-            self.rec.log(path, a)
-        } else {
-            self.rec.log(format!("{}{path}", self.prefix), a)
-        }
+        self.rec.log(self.entity(path).as_ref(), a)
     }
 
     fn log_static<A: ?Sized + rerun::AsComponents>(
@@ -365,11 +384,7 @@ impl Recorder {
         path: &str,
         a: &A,
     ) -> rerun::RecordingStreamResult<()> {
-        if self.prefix.is_empty() {
-            self.rec.log_static(path, a)
-        } else {
-            self.rec.log_static(format!("{}{path}", self.prefix), a)
-        }
+        self.rec.log_static(self.entity(path).as_ref(), a)
     }
 
     /// Stops the run at the next disk or step when `flag` is set (Ctrl-C).
