@@ -286,41 +286,54 @@ fn malformed_packing_files_are_one_line_errors_naming_the_line() {
         )
     };
     let ok = "x,y,r,fixed\n0.005,0.005,0.005,1\n0.015,0.005,0.005,1\n";
-    relax(
-        &write("nan.csv", &format!("{ok}0.01,abc,0.005,0\n")),
-        "line 4: y `abc` is not a finite number",
-    );
-    relax(
-        &write("neg.csv", &format!("{ok}0.01,0.02,-0.005,0\n")),
-        "line 4: radius -0.005 is not positive",
-    );
-    relax(
-        &write("out.csv", &format!("{ok}0.5,0.02,0.005,0\n")),
-        "line 4: x = 0.5 m is outside the box",
-    );
-    relax(
-        &write("fields.csv", &format!("{ok}0.01,0.02\n")),
-        "line 4: r `` is not a finite number",
-    );
-    relax(
-        &write("size.csv", &format!("{ok}0.01,0.02,0.004,0\n")),
-        "line 4: radius 0.004 m is not the scene's disk radius 0.005 m",
-    );
-    relax(
-        &write("far.csv", &format!("{ok}0.01,1e300,0.005,0\n")),
-        "line 4: y = 1e300 m is more than 1e5 diameters",
-    );
-    relax(
-        &write("fixed.csv", &format!("{ok}0.01,0.02,0.005,maybe\n")),
-        "line 4: fixed `maybe`",
-    );
+    // A good substrate, then one bad disk on line 4.
+    for (file, line4, needle) in [
+        (
+            "nan.csv",
+            "0.01,abc,0.005,0",
+            "line 4: y `abc` is not a finite number",
+        ),
+        (
+            "neg.csv",
+            "0.01,0.02,-0.005,0",
+            "line 4: radius -0.005 is not positive",
+        ),
+        (
+            "out.csv",
+            "0.5,0.02,0.005,0",
+            "line 4: x = 0.5 m is outside the box",
+        ),
+        (
+            "fields.csv",
+            "0.01,0.02",
+            "line 4: r `` is not a finite number",
+        ),
+        (
+            "size.csv",
+            "0.01,0.02,0.004,0",
+            "line 4: radius 0.004 m is not the scene's disk radius 0.005 m",
+        ),
+        (
+            "far.csv",
+            "0.01,1e300,0.005,0",
+            "line 4: y = 1e300 m is more than 1e5 diameters",
+        ),
+        (
+            "fixed.csv",
+            "0.01,0.02,0.005,maybe",
+            "line 4: fixed `maybe`",
+        ),
+        (
+            "overlap.csv",
+            "0.01,0.012,0.005,0",
+            "line 4: the disk overlaps the disk of line",
+        ),
+    ] {
+        relax(&write(file, &format!("{ok}{line4}\n")), needle);
+    }
     relax(
         &write("nocol.csv", "x,y,fixed\n0.005,0.005,1\n"),
         "no column `r`",
-    );
-    relax(
-        &write("overlap.csv", &format!("{ok}0.01,0.012,0.005,0\n")),
-        "line 4: the disk overlaps the disk of line",
     );
     relax(
         &write("nofixed.csv", "x,y,r\n0.01,0.02,0.005\n"),
