@@ -5,8 +5,10 @@
 //! the CSV). Thread CPU time; every run sequential on one thread.
 //!
 //! `cargo run --release --example cd_solvers -- docs/bench/solvers`
-//! (1000 disks at 40°, both solvers, seeds 1–3; at 90° Newton only, seeds
-//! 1–4; 150 disks on 16 d at 10°–90°, seeds 1–4, both). Rows already in
+//! (1000 disks at 40°, both solvers, seeds 1–3; 500 disks at 40°, both
+//! and Newton without the split at the bed at rest (`newton-whole`,
+//! `cd.split = false`), seeds 1–3; at 90° Newton only, seeds 1–4; 150
+//! disks on 16 d at 10°–90°, seeds 1–4, both). Rows already in
 //! `OUT.csv` are kept and not run again, so an interrupted run resumes.
 //! `--scaling` instead grows the bed at θc = 90° (Newton 250 to 4000
 //! disks, Gauss–Seidel 250 and 500; seed 1, 32 d) into
@@ -23,9 +25,11 @@ struct Group {
     width_d: f64,
     theta_c: f64,
     seeds: std::ops::Range<u64>,
+    /// Also the Newton solver without the split at the bed at rest.
+    whole: bool,
 }
 
-const HEADER: [&str; 19] = [
+const HEADER: [&str; 22] = [
     "particles",
     "width_d",
     "theta_c",
@@ -45,6 +49,9 @@ const HEADER: [&str; 19] = [
     "max_overlap_d",
     "rho",
     "rho_ca",
+    "split_steps",
+    "split_failures",
+    "bed_factorizations",
 ];
 
 fn main() -> Result<()> {
@@ -67,6 +74,7 @@ fn main() -> Result<()> {
         width_d,
         theta_c,
         seeds,
+        whole: false,
     };
     let groups: Vec<Group> = if scaling {
         [250, 500, 1000, 2000, 4000]
@@ -79,7 +87,16 @@ fn main() -> Result<()> {
         // The paper's size at 40° (both solvers) and at the 90° limit
         // (Newton only: Gauss–Seidel's 1000-disk runs at 90° take 6–10
         // minutes each), then the small beds over θc, four paired seeds.
-        let mut g = vec![one(1000, 32.0, 40.0, 1..4), one(1000, 32.0, 90.0, 1..5)];
+        // At 500 disks also the Newton solver without the split, to show
+        // what the split buys.
+        let mut g = vec![
+            one(1000, 32.0, 40.0, 1..4),
+            Group {
+                whole: true,
+                ..one(500, 32.0, 40.0, 1..4)
+            },
+            one(1000, 32.0, 90.0, 1..5),
+        ];
         for theta_c in [10.0, 30.0, 50.0, 70.0, 90.0] {
             g.push(one(150, 16.0, theta_c, 1..5));
         }
@@ -105,11 +122,16 @@ fn main() -> Result<()> {
     }
     for g in &groups {
         for seed in g.seeds.clone() {
-            for solver in [SolverKind::Nlgs, SolverKind::Newton] {
-                let name = match solver {
-                    SolverKind::Nlgs => "nlgs",
-                    SolverKind::Newton => "newton",
-                };
+            let variants: &[(SolverKind, bool, &str)] = if g.whole {
+                &[
+                    (SolverKind::Nlgs, true, "nlgs"),
+                    (SolverKind::Newton, true, "newton"),
+                    (SolverKind::Newton, false, "newton-whole"),
+                ]
+            } else {
+                &[(SolverKind::Nlgs, true, "nlgs"), (SolverKind::Newton, true, "newton")]
+            };
+            for &(solver, split, name) in variants {
                 let key = vec![
                     g.particles.to_string(),
                     g.width_d.to_string(),
@@ -136,6 +158,7 @@ fn main() -> Result<()> {
                 let ca = granrec::deposition::run(&s, &mut ())?;
                 s.method = Method::Cd;
                 s.cd.solver = solver;
+                s.cd.split = split;
                 let (run, cpu) = timed(|| granrec::deposition::run(&s, &mut ()));
                 let run = run?;
                 let c = run.cd.as_ref().expect("a CD run has CD statistics");
@@ -155,6 +178,9 @@ fn main() -> Result<()> {
                     format!("{:e}", c.final_max_overlap_d),
                     format!("{:.6}", run.metrics.rho.unwrap_or(f64::NAN)),
                     format!("{:.6}", ca.metrics.rho.unwrap_or(f64::NAN)),
+                    c.split_steps.to_string(),
+                    c.split_failures.to_string(),
+                    c.bed_factorizations.to_string(),
                 ]);
                 csv.write_record(&row)?;
                 csv.flush()?;
@@ -173,7 +199,7 @@ fn main() -> Result<()> {
 /// The table of the CSV's rows, with the per-step columns derived.
 fn markdown(rows: &[Vec<String>], scaling: bool) -> Result<String> {
     let mut md = String::from(
-        "| disks | width (d) | θc | seed | solver | CPU (s) | steps | quiescent | Newton it./step | factorizations/step | corrected solves/step | GS fallbacks | wait-cap hits | unconverged | max law residual (g·dt) | force imbalance (m g) | overlap (d) | ρ | ρ CA |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| disks | width (d) | θc | seed | solver | CPU (s) | steps | quiescent | split | split failed | Newton it./step | factorizations/step | bed factorizations/step | corrected solves/step | GS fallbacks | wait-cap hits | unconverged | max law residual (g·dt) | force imbalance (m g) | overlap (d) | ρ | ρ CA |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     let mut per_step = String::new();
     for r in rows {
@@ -186,7 +212,7 @@ fn markdown(rows: &[Vec<String>], scaling: bool) -> Result<String> {
         let solved = (steps - quiet).max(1.0);
         writeln!(
             md,
-            "| {} | {} | {} | {} | {} | {:.2} | {} | {:.0} % | {:.2} | {:.2} | {:.2} | {} | {} | {} | {:.1e} | {:.1e} | {:.1e} | {:.4} | {:.4} |",
+            "| {} | {} | {} | {} | {} | {:.2} | {} | {:.0} % | {:.0} % | {} | {:.2} | {:.2} | {:.2} | {:.2} | {} | {} | {} | {:.1e} | {:.1e} | {:.1e} | {:.4} | {:.4} |",
             r[0],
             r[1],
             r[2],
@@ -195,8 +221,11 @@ fn markdown(rows: &[Vec<String>], scaling: bool) -> Result<String> {
             num(5)?,
             r[6],
             100.0 * quiet / steps.max(1.0),
+            100.0 * num(19)? / solved,
+            r[20],
             num(8)? / solved,
             num(9)? / solved,
+            num(21)? / solved,
             num(10)? / solved,
             r[11],
             r[12],

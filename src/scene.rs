@@ -165,6 +165,16 @@ pub struct CdSpec {
     /// statuses (three rounds, then the fallback).
     #[serde(skip_serializing_if = "is_default_newton_max_iterations")]
     pub newton_max_iterations: i64,
+    /// Newton: solve a step on its moving part with the bed at rest held
+    /// fixed, and correct the bed's impulses to carry it, before the whole
+    /// step is solved (docs/physics.md, "The split at the bed at rest").
+    /// Exact either way: the split's result is kept only when every law of
+    /// the whole step holds. `false` solves every step whole.
+    #[serde(skip_serializing_if = "is_true")]
+    pub split: bool,
+}
+fn is_true(b: &bool) -> bool {
+    *b
 }
 
 const DEFAULT_LAW_TOLERANCE: f64 = 1e-7;
@@ -257,6 +267,7 @@ impl Default for CdSpec {
             law_tolerance: DEFAULT_LAW_TOLERANCE,
             regularization: DEFAULT_REGULARIZATION,
             newton_max_iterations: DEFAULT_NEWTON_MAX_ITERATIONS,
+            split: true,
         }
     }
 }

@@ -218,3 +218,63 @@ fn at_ninety_degrees_newton_and_gauss_seidel_agree_and_meet_ca() {
     let mean = gaps.iter().sum::<f64>() / gaps.len() as f64;
     assert!(mean.abs() < 0.01, "newton − CA {mean} on average, {gaps:?}");
 }
+
+/// A deposition by the Newton solver with and without the split at the bed
+/// at rest (`cd.split`).
+fn split_pair(theta_c: f64, particles: i64, seed: i64) -> [granrec::deposition::RunOutput; 2] {
+    let mut s = common::ca_scene(theta_c, particles, seed);
+    s.box_.width_d = 16.0;
+    s.method = Method::Cd;
+    s.cd.solver = SolverKind::Newton;
+    [true, false].map(|split| {
+        s.cd.split = split;
+        granrec::deposition::run(&s, &mut ()).unwrap()
+    })
+}
+
+#[test]
+fn the_split_solves_the_steps_the_whole_step_solver_solves_at_ninety_degrees() {
+    // At θc = 90° every step problem has one solution in velocities (no
+    // bound rows), so the split and the whole-step solver must move every
+    // disk alike; the split must do the work (most solved steps) without
+    // one step handed back to the whole-step solver. Measured (60 disks,
+    // seed 3): positions equal to 4e-9 d, 183 of 183 solved steps split.
+    let [split, whole] = split_pair(90.0, 60, 3);
+    let d = common::ca_scene(90.0, 60, 3).diameter();
+    let moved = split
+        .bed
+        .pos
+        .iter()
+        .zip(&whole.bed.pos)
+        .map(|(a, b)| (*a - *b).length() / d)
+        .fold(0.0, f64::max);
+    assert!(moved < 1e-7, "split and whole-step beds differ by {moved} d");
+    let st = split.cd.as_ref().unwrap();
+    let solved = st.steps - st.quiescent_steps;
+    assert!(st.split_steps * 10 >= solved * 9, "{} of {solved} split", st.split_steps);
+    assert_eq!(st.split_failures, 0);
+    assert_eq!(st.unconverged_steps, 0);
+    assert!(st.max_law_residual <= 1e-7, "{}", st.max_law_residual);
+    assert_eq!(whole.cd.as_ref().unwrap().split_steps, 0);
+}
+
+#[test]
+fn the_split_keeps_every_law_and_the_packing_at_forty_degrees() {
+    // At θc = 40° rolling rows sit at their bounds and a hyperstatic bed's
+    // impulses are not unique, so the two solvers may pick different
+    // solutions and the beds drift apart by a little (measured: 0.009 d at
+    // most, ρ within 1e-4, 60 disks, seed 3); every step is still solved
+    // to the law tolerance and the packings agree.
+    let [split, whole] = split_pair(40.0, 60, 3);
+    let (a, b) = (split.cd.as_ref().unwrap(), whole.cd.as_ref().unwrap());
+    for (name, st) in [("split", a), ("whole", b)] {
+        assert_eq!(st.unconverged_steps, 0, "{name}");
+        assert!(st.max_law_residual <= 1e-7, "{name}: {}", st.max_law_residual);
+    }
+    let solved = a.steps - a.quiescent_steps;
+    assert!(a.split_steps * 10 >= solved * 9, "{} of {solved} split", a.split_steps);
+    let (ra, rb) = (split.metrics.rho.unwrap(), whole.metrics.rho.unwrap());
+    assert!((ra - rb).abs() < 0.005, "ρ split {ra}, whole {rb}");
+    let (za, zb) = (split.metrics.z, whole.metrics.z);
+    assert!((za - zb).abs() < 0.1, "z split {za}, whole {zb}");
+}

@@ -34,6 +34,11 @@ pub struct StepStats {
     pub factor_solves: u32,
     pub symbolic: bool,
     pub fallback: bool,
+    /// Solved by the split at the bed at rest (`split.rs`); tried and not
+    /// solved (then solved whole); factorizations of the bed's matrix.
+    pub split: bool,
+    pub split_failed: bool,
+    pub bed_factorizations: u32,
     /// Largest position correction of the gap projection, in d.
     pub projection: f64,
 }
@@ -86,6 +91,15 @@ pub struct CdStats {
     pub symbolic_analyses: u64,
     #[serde(default)]
     pub fallbacks: u64,
+    /// Steps solved by the split at the bed at rest, steps where it was
+    /// tried and the whole step had to be solved, and factorizations of the
+    /// bed's matrix (`split.rs`).
+    #[serde(default)]
+    pub split_steps: u64,
+    #[serde(default)]
+    pub split_failures: u64,
+    #[serde(default)]
+    pub bed_factorizations: u64,
     /// Largest position correction of the gap projection in any step, in d.
     #[serde(default)]
     pub max_projection_d: f64,
@@ -117,6 +131,9 @@ impl CdStats {
         self.factor_solves += s.factor_solves as u64;
         self.symbolic_analyses += s.symbolic as u64;
         self.fallbacks += s.fallback as u64;
+        self.split_steps += s.split as u64;
+        self.split_failures += s.split_failed as u64;
+        self.bed_factorizations += s.bed_factorizations as u64;
         self.max_projection_d = self.max_projection_d.max(s.projection);
     }
 
@@ -154,10 +171,18 @@ impl Solver {
     /// rule at 1e-5, 78% of the steps of a 300-disk deposition ran to the cap
     /// (4× the time), so it is measured and reported instead.
     pub(crate) fn law_residual(&self) -> f64 {
-        let law = &self.params.law;
-        let closing = &law.frictionless();
         let mut worst: f64 = 0.0;
         for c in &self.contacts {
+            worst = worst.max(self.contact_residual(c));
+        }
+        worst
+    }
+
+    /// The law residual of one contact (see `law_residual`).
+    pub(super) fn contact_residual(&self, c: &super::Contact) -> f64 {
+        let law = &self.params.law;
+        let closing = &law.frictionless();
+        {
             let [un, ut, wr] = self.local_velocity(c);
             let w = c.w;
             let uf = [
@@ -178,9 +203,8 @@ impl Solver {
                 w.tt * d[1] + w.tr * d[2],
                 (w.tr * d[1] + w.rr * d[2]) * c.r_roll,
             ];
-            worst = worst.max(du[0].abs() + du[1].abs() + du[2].abs());
+            du[0].abs() + du[1].abs() + du[2].abs()
         }
-        worst
     }
 
     /// Sweep views carry impulses and statuses only (positions are those of

@@ -38,6 +38,7 @@ mod gauss_seidel;
 mod krylov;
 pub mod law;
 mod newton;
+mod split;
 mod step;
 
 pub use deposit::{REST_STEPS, at_rest, deposit, relax, settle, settle_until};
@@ -168,6 +169,12 @@ pub struct CdParams {
     /// then over-determined the next step (docs/physics.md).
     pub projection_tolerance: f64,
     pub projection_sweeps: u32,
+    /// Newton: try the split at the bed at rest first (`split.rs`).
+    pub split: bool,
+    /// Newton: a step it does not solve is solved by Gauss–Seidel from the
+    /// warm start (counted). Off for the split's moving part, whose
+    /// failure sends the whole step to the Newton solver instead.
+    pub newton_gs_fallback: bool,
 }
 
 impl CdParams {
@@ -215,6 +222,8 @@ impl CdParams {
             newton_linear_share: 1e-3,
             projection_tolerance: 1e-9 * scene.diameter(),
             projection_sweeps: 1000,
+            split: c.split,
+            newton_gs_fallback: true,
         }
     }
 }
@@ -234,6 +243,8 @@ pub struct Solver {
     vf: Vec<DVec2>,
     wf: Vec<f64>,
     newton: newton::Newton,
+    /// The split at the bed at rest (`split.rs`), with its own workspace.
+    split: split::Split,
     order: Vec<u32>,
     /// Bodies changed in the last sweep (their contacts are visited) and in
     /// the current one.
@@ -267,8 +278,20 @@ pub struct Solver {
 
 impl Solver {
     pub fn new(scene: &Scene, bed: &Bed) -> Self {
-        let mut s = Solver {
-            params: CdParams::from_scene(scene),
+        let mut s = Solver::bare(
+            CdParams::from_scene(scene),
+            scene.disks.density,
+            scene.seed() ^ 0x005e_ed0f_c0de,
+        );
+        s.sync_bodies(bed);
+        s
+    }
+
+    /// A solver without bodies or contacts (`split.rs` fills one with the
+    /// moving part of a step).
+    fn bare(params: CdParams, density: f64, seed: u64) -> Self {
+        Solver {
+            params,
             v: Vec::new(),
             omega: Vec::new(),
             phi: Vec::new(),
@@ -279,6 +302,7 @@ impl Solver {
             vf: Vec::new(),
             wf: Vec::new(),
             newton: Default::default(),
+            split: Default::default(),
             order: Vec::new(),
             hot: Vec::new(),
             hot_next: Vec::new(),
@@ -294,14 +318,12 @@ impl Solver {
             contact_held: Vec::new(),
             dv: Vec::new(),
             dw: Vec::new(),
-            rng: TieBreak::new(scene.seed() ^ 0x005e_ed0f_c0de),
+            rng: TieBreak::new(seed),
             views: Vec::new(),
             step_index: 0,
             time: 0.0,
-            density: scene.disks.density,
-        };
-        s.sync_bodies(bed);
-        s
+            density,
+        }
     }
 
     /// Extends the body arrays to the bed's bodies (new disks start at rest).

@@ -211,6 +211,13 @@ impl Solver {
         let step = self.step_index + 1;
         let mut warm = Snapshot::default();
         warm.take(0.0, &self.v, &self.omega, &self.contacts);
+        if self.params.split {
+            if self.split_solve(radius, obs, out, &warm, false) {
+                return (0, 0.0, true);
+            }
+            out.split_failed = true;
+            warm.restore(&mut self.v, &mut self.omega, &mut self.contacts);
+        }
         let mut converged = false;
         for round in 0..=self.params.newton_gs_rounds {
             if round > 0 {
@@ -242,10 +249,21 @@ impl Solver {
             self.visits = 0;
             self.cg = (0, 0);
             (0, 0.0, true)
+        } else if !self.params.newton_gs_fallback {
+            // The split's moving part: the whole step is solved instead.
+            (0, 0.0, false)
         } else {
-            // Counted fallback: Gauss–Seidel with its CG steps from
-            // the warm start.
+            // Counted fallback: Gauss–Seidel with its CG steps from the
+            // warm start, on the moving part with the bed held at rest if
+            // the bed can carry it (its Newton solver tries first), else on
+            // the whole step.
             out.fallback = true;
+            warm.restore(&mut self.v, &mut self.omega, &mut self.contacts);
+            if self.params.split && self.split_solve(radius, obs, out, &warm, true) {
+                let tol = self.params.law_tolerance * self.params.gravity * self.params.dt;
+                let residual = self.law_residual();
+                return (0, residual, residual <= tol);
+            }
             warm.restore(&mut self.v, &mut self.omega, &mut self.contacts);
             self.solve(radius, obs)
         }
@@ -471,8 +489,14 @@ impl Newton {
             let a = c.a as usize;
             let rr = c.r_roll;
             let ja = [[c.n.x, c.n.y, 0.0], [c.t.x, c.t.y, c.ra], [0.0, 0.0, rr]];
-            let mut sides = [(a, ja), (NONE, [[0.0; 3]; 3])];
-            count[a] += 1;
+            // A fixed `a` (a held body in the split's moving part) has no
+            // side: its Jacobian is absent, not multiplied by zero, so the
+            // factor's record of Jacobians tells its system apart.
+            let mut sides = [(NONE, ja), (NONE, [[0.0; 3]; 3])];
+            if s.inv_m[a] > 0.0 {
+                sides[0].0 = a;
+                count[a] += 1;
+            }
             if let Other::Body(j) = c.b
                 && s.inv_m[j] > 0.0
             {

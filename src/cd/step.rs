@@ -31,6 +31,12 @@ impl Solver {
             }
             SolverKind::Newton => self.newton_step(&bed.radius, obs, &mut out),
         };
+        if self.params.solver == SolverKind::Newton && self.params.split {
+            let still = self.params.law_tolerance * self.params.gravity * self.params.dt;
+            let mut sp = std::mem::take(&mut self.split);
+            sp.mark_resting(self, &bed.radius, still);
+            self.split = sp;
+        }
         let law_residual = self.law_residual() / (self.params.gravity * self.params.dt);
         let (projection, lift) = self.integrate(bed);
         self.store_impulses();
