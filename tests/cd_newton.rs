@@ -278,3 +278,83 @@ fn the_split_keeps_every_law_and_the_packing_at_forty_degrees() {
     let (za, zb) = (split.metrics.z, whole.metrics.z);
     assert!((za - zb).abs() < 0.1, "z split {za}, whole {zb}");
 }
+
+/// The contacts of every step (impulses, normals), and whether the step
+/// was one the split solved.
+#[derive(Default)]
+struct Steps {
+    contacts: Vec<Vec<granrec::observer::CdContactView>>,
+}
+
+impl granrec::observer::Observer for Steps {
+    fn cd_step(&mut self, view: &granrec::observer::CdStepView) {
+        self.contacts.push(view.contacts.to_vec());
+    }
+    fn wants_cd_contacts(&self) -> bool {
+        true
+    }
+}
+
+#[test]
+fn a_disk_landing_on_a_held_disk_is_carried_by_the_least_norm_correction() {
+    // Hand-solved: disk 1 rests in the pocket of two fixed disks (contacts
+    // at ±30° from the vertical); disk 2 falls onto its top, exactly above
+    // its centre, and comes to rest there. Disk 1 is held, so with the split
+    // it never moves, and its pocket contacts take disk 2's weight by the
+    // least-norm correction: each carries half of it, straight up (the
+    // norm of (ΔRn, ΔRt) is smallest for the same vertical force on both),
+    // with no change of torque. Disk 2 rests on disk 1 with Rn = m g dt.
+    let s = scene(40.0);
+    let h = 3f64.sqrt() / 2.0;
+    let mut bed = common::bed_with(
+        &s,
+        &[(8.0, 0.5), (9.0, 0.5)],
+        &[(8.5, 0.5 + h), (8.5, 0.5 + h + 2.0)],
+    );
+    let d = s.diameter();
+    let start = bed.pos[2];
+    let mut solver = Solver::new(&s, &bed);
+    let mut stats = CdStats::default();
+    let mut obs = Steps::default();
+    settle(&mut solver, &mut bed, &mut stats, -1.0, 0.3, &mut obs).unwrap();
+    stats.finish();
+    assert_eq!(stats.unconverged_steps, 0);
+    assert!(stats.split_steps > 0 && stats.split_failures == 0, "{stats:?}");
+    assert!(
+        (bed.pos[2] - start).length() < 1e-12 * d,
+        "disk 1 moved {} d",
+        (bed.pos[2] - start).length() / d
+    );
+    // The pocket's impulses just before disk 2 touched, and at the end.
+    let pocket = |cs: &[granrec::observer::CdContactView]| -> Vec<(glam::DVec2, f64)> {
+        let mut p: Vec<_> = cs
+            .iter()
+            .filter(|c| c.a == 2 && c.rn > 0.0)
+            .map(|c| {
+                let t = glam::DVec2::new(c.normal.y, -c.normal.x);
+                (c.normal * c.rn + t * c.rt, c.m)
+            })
+            .collect();
+        p.sort_by(|a, b| a.0.x.total_cmp(&b.0.x));
+        p
+    };
+    let before = obs
+        .contacts
+        .iter()
+        .take_while(|cs| !cs.iter().any(|c| c.a == 3 && c.rn > 0.0))
+        .last()
+        .expect("steps before the landing");
+    let (p0, p1) = (pocket(before), pocket(obs.contacts.last().unwrap()));
+    assert_eq!((p0.len(), p1.len()), (2, 2));
+    let mgdt = solver.mass(3) * s.cd.gravity * s.cd.dt;
+    for ((f0, m0), (f1, m1)) in p0.iter().zip(&p1) {
+        let df = (*f1 - *f0) / mgdt;
+        assert!(
+            (df - glam::DVec2::new(0.0, 0.5)).length() < 1e-9,
+            "pocket force change {df:?} m g dt"
+        );
+        assert!((m1 - m0).abs() < 1e-9 * mgdt * d, "torque change {}", m1 - m0);
+    }
+    let top = obs.contacts.last().unwrap().iter().find(|c| c.a == 3).unwrap();
+    assert!((top.rn / mgdt - 1.0).abs() < 1e-9, "Rn on disk 1 {} m g dt", top.rn / mgdt);
+}

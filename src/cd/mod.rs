@@ -30,6 +30,7 @@
 //! Methods Appl. Mech. Eng. 177, 235 (1999); the rolling law of Bratberg,
 //! Radjai & Hansen, PRE 66, 031303 (2002), Eq. (6).
 
+mod block_llt;
 mod contact;
 mod deposit;
 mod detect;

@@ -55,18 +55,12 @@
 
 mod lowrank;
 
+use super::block_llt::BlockLlt;
+
 use super::{Contact, Snapshot, Solver, StepStats, law::Law};
 use crate::bed::Other;
 use crate::observer::ContactStatus;
 use crate::observer::Observer;
-use faer::dyn_stack::{MemBuffer, MemStack};
-use faer::linalg::cholesky::llt::factor::LltRegularization;
-use faer::sparse::linalg::cholesky::{
-    CholeskySymbolicParams, LltRef, SymbolicCholesky, SymmetricOrdering,
-    factorize_symbolic_cholesky,
-};
-use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
-use faer::{Conj, MatMut, Par, Side};
 
 /// Status of one row of a contact.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -123,17 +117,9 @@ pub struct NewtonReport {
 pub(super) struct Newton {
     /// Contact keys the symbolic analysis was made for.
     keys: Vec<u64>,
-    symbolic: Option<SymbolicCholesky<usize>>,
-    col_ptr: Vec<usize>,
-    row_idx: Vec<usize>,
-    values: Vec<f64>,
-    /// Per block of `W`: `(k, l, first value index of each of its columns)`.
-    blocks: Vec<(u32, u32, [usize; 3])>,
-    l_values: Vec<f64>,
-    mem: Option<MemBuffer>,
-    /// Scratch of the multi-column Woodbury solve, for `mem_cols` columns.
-    mem_multi: Option<MemBuffer>,
-    mem_cols: usize,
+    /// The factor of `S` (a block per contact); its `blocks` are those of
+    /// `W`.
+    llt: BlockLlt,
     /// Per contact: its moving bodies (or `NONE`) and Jacobian on each.
     jac: Vec<[(usize, Jac); 2]>,
     /// Per contact: whether it has a tangential and a rolling row.
@@ -550,7 +536,7 @@ impl Newton {
     /// Whether the current contacts are the factor's (`same_keys`); how
     /// they map onto its rows otherwise is `lr_map`'s.
     fn map_to_factor(&mut self) {
-        self.same_keys = self.symbolic.is_some() && self.keys == self.cur_keys;
+        self.same_keys = self.llt.analysed() && self.keys == self.cur_keys;
     }
 
     /// The pattern of the lower triangle of `W` (3 rows per contact; a block
@@ -567,51 +553,8 @@ impl Newton {
                 }
             }
         }
-        // Column-major order: by column block l, then row block k.
-        pairs.sort_unstable_by_key(|&(k, l)| (l, k));
-        pairs.dedup();
-        self.col_ptr.clear();
-        self.row_idx.clear();
-        self.blocks.clear();
-        self.blocks
-            .extend(pairs.iter().map(|&(k, l)| (k, l, [0usize; 3])));
-        let mut b0 = 0;
-        for l in 0..nc {
-            let mut b1 = b0;
-            while b1 < self.blocks.len() && self.blocks[b1].1 as usize == l {
-                b1 += 1;
-            }
-            for q in 0..3 {
-                self.col_ptr.push(self.row_idx.len());
-                for b in &mut self.blocks[b0..b1] {
-                    let k = b.0 as usize;
-                    b.2[q] = self.row_idx.len();
-                    let p0 = if k == l { q } else { 0 };
-                    self.row_idx.extend((p0..3).map(|p| 3 * k + p));
-                }
-            }
-            b0 = b1;
-        }
-        self.col_ptr.push(self.row_idx.len());
-        self.values.clear();
-        self.values.resize(self.row_idx.len(), 0.0);
-        let n = 3 * nc;
-        let sym = SymbolicSparseColMatRef::new_checked(n, n, &self.col_ptr, None, &self.row_idx);
-        let symbolic = factorize_symbolic_cholesky(
-            sym,
-            Side::Lower,
-            SymmetricOrdering::Amd,
-            CholeskySymbolicParams::default(),
-        )
-        .map_err(|_| ())?;
-        self.l_values.clear();
-        self.l_values.resize(symbolic.len_val(), 0.0);
-        // Solves use `mem_multi`, sized by their number of columns.
-        let req = symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default());
-        self.mem = Some(MemBuffer::try_new(req).map_err(|_| ())?);
-        self.symbolic = Some(symbolic);
+        self.llt.analyse(nc, &mut pairs)?;
         self.has_factor = false;
-        self.mem_cols = 0;
         self.keys.clone_from(&self.cur_keys);
         self.same_keys = true;
         Ok(())
@@ -667,7 +610,7 @@ impl Newton {
     /// identity on the others.
     fn factor(&mut self, eps: f64, gdt: f64) -> Result<(), ()> {
         let is_eq = |rows: &[[Row; 3]], k: usize, p: usize| rows[k][p] == Row::Eq;
-        for &(k, l, pos) in &self.blocks {
+        for &(k, l, pos) in &self.llt.blocks {
             let (k, l) = (k as usize, l as usize);
             let mut b = [[0.0; 3]; 3];
             for (i, jk) in &self.jac[k] {
@@ -694,7 +637,7 @@ impl Newton {
                 for p in p0..3 {
                     let idx = pos[q] + (p - p0);
                     let active = is_eq(&self.rows, k, p) && is_eq(&self.rows, l, q);
-                    self.values[idx] = if k == l && p == q {
+                    self.llt.values[idx] = if k == l && p == q {
                         if active { b[p][q] + eps } else { 1.0 }
                     } else if active {
                         b[p][q]
@@ -704,42 +647,12 @@ impl Newton {
                 }
             }
         }
-        let symbolic = self.symbolic.as_ref().ok_or(())?;
-        let n = 3 * self.jac.len();
-        let sym = SymbolicSparseColMatRef::new_checked(n, n, &self.col_ptr, None, &self.row_idx);
-        let a = SparseColMatRef::new(sym, &self.values);
-        let mem = self.mem.as_mut().ok_or(())?;
-        symbolic
-            .factorize_numeric_llt(
-                &mut self.l_values,
-                a,
-                Side::Lower,
-                LltRegularization::default(),
-                Par::Seq,
-                MemStack::new(mem),
-                Default::default(),
-            )
-            .map_err(|_| ())?;
-        Ok(())
+        self.llt.factor()
     }
 
     /// `Z ← S⁻¹ Z` for the `k` columns of `z` (column-major, `n` rows).
     fn solve_s_columns(&mut self, z: &mut [f64], k: usize) {
-        let symbolic = self.symbolic.as_ref().expect("factorized");
-        if self.mem_cols < k {
-            let req = symbolic.solve_in_place_scratch::<f64>(k, Par::Seq);
-            self.mem_multi = Some(MemBuffer::new(req));
-            self.mem_cols = k;
-        }
-        let llt = LltRef::new(symbolic, &self.l_values);
-        let n = z.len() / k.max(1);
-        let mem = self.mem_multi.as_mut().expect("allocated above");
-        llt.solve_in_place_with_conj(
-            Conj::No,
-            MatMut::from_column_major_slice_mut(z, n, k),
-            Par::Seq,
-            MemStack::new(mem),
-        );
+        self.llt.solve_columns(z, k);
     }
 
     /// `P⁻¹` (the factor, then its bound rows' Woodbury correction) on the

@@ -12,17 +12,21 @@
 //! 2. the bed can carry it: there are admissible impulses on its loaded
 //!    contacts that balance, body by body, its weight and the impulses of
 //!    `S` on it. Starting from last step's impulses, the least-norm
-//!    correction that restores the balance is `ΔR = G K⁻¹ f` with `G` the
-//!    Jacobian of the bed's contact rows (scaled units), `K = Gᵀ G` and `f`
-//!    the imbalance: one solve with a sparse Cholesky factor of `K`, which
-//!    changes only when the bed does (a disk joins it, a contact loads or
-//!    unloads, a rolling row reaches its bound). A rolling row at its bound
-//!    is *tied*: its torque follows its normal impulse (`M = c Rn`), so the
-//!    correction keeps it at the bound instead of pushing it past.
+//!    correction that restores the balance is `ΔR = G y`, `K y = f`, with
+//!    `G` the Jacobian of the bed's contact rows (scaled units), `K = Gᵀ G`
+//!    and `f` the imbalance (`bed.rs`): conjugate gradients preconditioned
+//!    by a sparse Cholesky factor of `K`, made anew only when the bed's
+//!    bodies change or the iteration does not converge with the old one. An
+//!    active set keeps it admissible: a contact left in tension is dropped,
+//!    a rolling row pushed past its bound is *tied* to it (its torque
+//!    follows its normal impulse, `M = c Rn`), and the correction is made
+//!    again. Where the bed still cannot be balanced, the bodies of the
+//!    contacts last dropped or tied join `S`, and the split is tried again.
 //!
 //! The assembled velocities and impulses are accepted only if the exact law
 //! residual of the whole step ([`Solver::law_residual`]) is within
 //! `CdParams::law_tolerance`, the acceptance test of the Newton solver;
+//! where a contact fails it, its bed bodies join `S` for another attempt;
 //! otherwise the step is solved whole from the warm start (counted,
 //! `StepStats::split_failed`). The split is a shortcut to a solution of the
 //! same step problem, never an approximation of it. Which solution: with a
@@ -33,8 +37,8 @@
 //! `B` is a guess, and only speed depends on it: the bodies whose speed at
 //! the end of the last step was at most the law tolerance (`resting`) and
 //! that are held, through loaded contacts between such bodies, by the fixed
-//! substrate or the floor (one such contact holds a disk when contacts have
-//! rolling rows, two otherwise).
+//! substrate or the floor (one such contact holds a disk if its rolling row
+//! is below its bound, two otherwise).
 
 mod bed;
 

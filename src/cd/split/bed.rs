@@ -4,16 +4,9 @@
 
 use super::super::contact::Contact;
 use super::super::{Solver, StepStats};
+use super::super::block_llt::BlockLlt;
 use super::{NONE, Split};
 use crate::bed::Other;
-use faer::dyn_stack::{MemBuffer, MemStack};
-use faer::linalg::cholesky::llt::factor::LltRegularization;
-use faer::sparse::linalg::cholesky::{
-    CholeskySymbolicParams, LltRef, SymbolicCholesky, SymmetricOrdering,
-    factorize_symbolic_cholesky,
-};
-use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
-use faer::{Conj, MatMut, Par, Side};
 
 /// Corrections of the bed, each after dropping or tying the contacts the
 /// last made inadmissible, before the split gives up on a step.
@@ -36,13 +29,8 @@ pub(super) struct BedFactor {
     contacts: Vec<(u32, i8)>,
     /// Per body: its first unknown (3 per held body), or `NONE`.
     dof: Vec<usize>,
-    symbolic: Option<SymbolicCholesky<usize>>,
-    col_ptr: Vec<usize>,
-    row_idx: Vec<usize>,
-    values: Vec<f64>,
-    l_values: Vec<f64>,
-    mem: Option<MemBuffer>,
-    mem_solve: Option<MemBuffer>,
+    /// The factor of `K` (a block per held body).
+    llt: BlockLlt,
     /// Whether the factor exists (a singular `K`, a bed that cannot hold a
     /// body, leaves none until the bed changes).
     ok: bool,
@@ -56,13 +44,13 @@ pub(super) struct BedFactor {
     y: Vec<f64>,
     /// What the symbolic analysis was made for: the held bodies, the
     /// contacts (sorted keys) and, per contact, its blocks in `blocks`
-    /// (its bodies' diagonal blocks and the one between them; `NONE` for a
+    /// (its bodies' diagonal blocks and the one between them in `llt`'s
+    /// blocks; `NONE` for a
     /// fixed body); per block `(row block, column block, first value
     /// index of each of its columns)`.
     sym_bodies: Vec<u32>,
     sym_keys: Vec<u64>,
     sym_slots: Vec<[usize; 3]>,
-    blocks: Vec<(usize, usize, [usize; 3])>,
 }
 
 /// A bed contact's rows on one body, in scaled units: rows the contact's
@@ -132,16 +120,7 @@ impl BedFactor {
 
     /// `x ← K0⁻¹ x` with the factor.
     fn precondition(&mut self, x: &mut [f64]) {
-        let n = x.len();
-        let symbolic = self.symbolic.as_ref().expect("factorized");
-        let llt = LltRef::new(symbolic, &self.l_values);
-        let mem = self.mem_solve.as_mut().expect("allocated with the factor");
-        llt.solve_in_place_with_conj(
-            Conj::No,
-            MatMut::from_column_major_slice_mut(x, n, 1),
-            Par::Seq,
-            MemStack::new(mem),
-        );
+        self.llt.solve_columns(x, 1);
     }
 
     /// `K y = rhs` by preconditioned conjugate gradients into `y`, to a
@@ -380,7 +359,7 @@ impl Solver {
     pub(super) fn factor_bed(&self, bf: &mut BedFactor) -> Result<(), ()> {
         let mut j = 0;
         let known = bf.sym_bodies == bf.bodies
-            && bf.symbolic.is_some()
+            && bf.llt.analysed()
             && bf.contacts.iter().all(|&(k, _)| {
                 let key = self.contacts[k as usize].key;
                 while j < bf.sym_keys.len() && bf.sym_keys[j] < key {
@@ -392,7 +371,7 @@ impl Solver {
             self.analyse_bed(bf)?;
         }
         let mu = self.params.law.mu_r;
-        bf.values.fill(0.0);
+        bf.llt.values.fill(0.0);
         let mut j = 0;
         for &(k, tie) in &bf.contacts {
             let c = &self.contacts[k as usize];
@@ -414,34 +393,18 @@ impl Solver {
                 let (Some(rs), Some(rt)) = (&rows[s], &rows[t]) else {
                     continue;
                 };
-                let pos = bf.blocks[slot].2;
+                let pos = bf.llt.blocks[slot].2;
                 let diag = s == t;
                 for q in 0..3 {
                     let p0 = if diag { q } else { 0 };
                     for p in p0..3 {
                         let v: f64 = (0..3).map(|x| rs[x][p] * rt[x][q]).sum();
-                        bf.values[pos[q] + (p - p0)] += v;
+                        bf.llt.values[pos[q] + (p - p0)] += v;
                     }
                 }
             }
         }
-        let symbolic = bf.symbolic.as_ref().ok_or(())?;
-        let n = 3 * bf.bodies.len();
-        let sym = SymbolicSparseColMatRef::new_checked(n, n, &bf.col_ptr, None, &bf.row_idx);
-        let a = SparseColMatRef::new(sym, &bf.values);
-        let mem = bf.mem.as_mut().ok_or(())?;
-        symbolic
-            .factorize_numeric_llt(
-                &mut bf.l_values,
-                a,
-                Side::Lower,
-                LltRegularization::default(),
-                Par::Seq,
-                MemStack::new(mem),
-                Default::default(),
-            )
-            .map_err(|_| ())?;
-        Ok(())
+        bf.llt.factor()
     }
 
 
@@ -449,7 +412,7 @@ impl Solver {
     /// of held bodies in contact) and its symbolic Cholesky analysis with an
     /// AMD ordering.
     pub(super) fn analyse_bed(&self, bf: &mut BedFactor) -> Result<(), ()> {
-        bf.symbolic = None;
+        bf.sym_bodies.clear();
         let nb = self.v.len();
         bf.dof.clear();
         bf.dof.resize(nb, NONE);
@@ -457,7 +420,8 @@ impl Solver {
             bf.dof[i as usize] = 3 * x;
         }
         let block = |i: usize| if i == NONE { NONE } else { bf.dof[i] / 3 };
-        let mut pairs: Vec<(usize, usize)> = (0..bf.bodies.len()).map(|x| (x, x)).collect();
+        let nx = bf.bodies.len();
+        let mut pairs: Vec<(u32, u32)> = (0..nx as u32).map(|x| (x, x)).collect();
         let mut ends = Vec::with_capacity(bf.contacts.len());
         for &(k, _) in &bf.contacts {
             let c = &self.contacts[k as usize];
@@ -467,45 +431,12 @@ impl Solver {
                 _ => NONE,
             };
             if xb != NONE {
-                pairs.push((xa.max(xb), xa.min(xb)));
+                pairs.push((xa.max(xb) as u32, xa.min(xb) as u32));
             }
-            ends.push((xa, xb));
+            ends.push((xa as u32, xb));
         }
-        // Column-major: by column block l, then row block k.
-        pairs.sort_unstable_by_key(|&(k, l)| (l, k));
-        pairs.dedup();
-        bf.blocks.clear();
-        bf.col_ptr.clear();
-        bf.row_idx.clear();
-        let mut b0 = 0;
-        let nx = bf.bodies.len();
-        for l in 0..nx {
-            let mut b1 = b0;
-            while b1 < pairs.len() && pairs[b1].1 == l {
-                b1 += 1;
-            }
-            let first = bf.blocks.len();
-            bf.blocks
-                .extend(pairs[b0..b1].iter().map(|&(k, l)| (k, l, [0usize; 3])));
-            for q in 0..3 {
-                bf.col_ptr.push(bf.row_idx.len());
-                for b in &mut bf.blocks[first..] {
-                    let k = b.0;
-                    b.2[q] = bf.row_idx.len();
-                    let p0 = if k == l { q } else { 0 };
-                    bf.row_idx.extend((p0..3).map(|p| 3 * k + p));
-                }
-            }
-            b0 = b1;
-        }
-        bf.col_ptr.push(bf.row_idx.len());
-        bf.values.clear();
-        bf.values.resize(bf.row_idx.len(), 0.0);
-        let find = |k: usize, l: usize| {
-            bf.blocks
-                .binary_search_by_key(&(l, k), |b| (b.1, b.0))
-                .expect("in the pattern")
-        };
+        bf.llt.analyse(nx, &mut pairs)?;
+        let find = |k: u32, l: u32| bf.llt.block(k, l).expect("in the pattern");
         bf.sym_keys.clear();
         bf.sym_slots.clear();
         for (&(k, _), &(xa, xb)) in bf.contacts.iter().zip(&ends) {
@@ -513,26 +444,12 @@ impl Solver {
             let (db, off) = if xb == NONE {
                 (NONE, NONE)
             } else {
+                let xb = xb as u32;
                 (find(xb, xb), find(xa.max(xb), xa.min(xb)))
             };
             bf.sym_slots.push([find(xa, xa), db, off]);
         }
         bf.sym_bodies.clone_from(&bf.bodies);
-        let n = 3 * nx;
-        let sym = SymbolicSparseColMatRef::new_checked(n, n, &bf.col_ptr, None, &bf.row_idx);
-        let symbolic = factorize_symbolic_cholesky(
-            sym,
-            Side::Lower,
-            SymmetricOrdering::Amd,
-            CholeskySymbolicParams::default(),
-        )
-        .map_err(|_| ())?;
-        bf.l_values.clear();
-        bf.l_values.resize(symbolic.len_val(), 0.0);
-        let req = symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default());
-        bf.mem = Some(MemBuffer::try_new(req).map_err(|_| ())?);
-        bf.mem_solve = Some(MemBuffer::new(symbolic.solve_in_place_scratch::<f64>(1, Par::Seq)));
-        bf.symbolic = Some(symbolic);
         Ok(())
     }
 }
