@@ -243,15 +243,21 @@ impl Solver {
             // warm start, on the moving part with the bed held at rest if
             // the bed can carry it (its Newton solver tries first), else on
             // the whole step.
+            // Either way the step counts as converged only if its laws hold
+            // to the law tolerance, the Newton solver's own test (not
+            // Gauss–Seidel's stopping rule).
             out.fallback = true;
             warm.restore(&mut self.v, &mut self.omega, &mut self.contacts);
-            if self.params.split && self.split_solve(radius, obs, out, &warm, true) {
-                let tol = self.params.law_tolerance * self.params.gravity * self.params.dt;
-                let residual = self.law_residual();
-                return (0, residual, residual <= tol);
-            }
-            warm.restore(&mut self.v, &mut self.omega, &mut self.contacts);
-            self.solve(radius, obs)
+            let tol = self.params.law_tolerance * self.params.gravity * self.params.dt;
+            let (sweeps, residual) =
+                if self.params.split && self.split_solve(radius, obs, out, &warm, true) {
+                    (0, 0.0)
+                } else {
+                    warm.restore(&mut self.v, &mut self.omega, &mut self.contacts);
+                    let (sweeps, residual, _) = self.solve(radius, obs);
+                    (sweeps, residual)
+                };
+            (sweeps, residual, self.law_residual() <= tol)
         }
     }
 
