@@ -129,7 +129,10 @@ fn main() -> Result<()> {
                     (SolverKind::Newton, false, "newton-whole"),
                 ]
             } else {
-                &[(SolverKind::Nlgs, true, "nlgs"), (SolverKind::Newton, true, "newton")]
+                &[
+                    (SolverKind::Nlgs, true, "nlgs"),
+                    (SolverKind::Newton, true, "newton"),
+                ]
             };
             for &(solver, split, name) in variants {
                 let key = vec![

@@ -248,10 +248,17 @@ fn the_split_solves_the_steps_the_whole_step_solver_solves_at_ninety_degrees() {
         .zip(&whole.bed.pos)
         .map(|(a, b)| (*a - *b).length() / d)
         .fold(0.0, f64::max);
-    assert!(moved < 1e-7, "split and whole-step beds differ by {moved} d");
+    assert!(
+        moved < 1e-7,
+        "split and whole-step beds differ by {moved} d"
+    );
     let st = split.cd.as_ref().unwrap();
     let solved = st.steps - st.quiescent_steps;
-    assert!(st.split_steps * 10 >= solved * 9, "{} of {solved} split", st.split_steps);
+    assert!(
+        st.split_steps * 10 >= solved * 9,
+        "{} of {solved} split",
+        st.split_steps
+    );
     assert_eq!(st.split_failures, 0);
     assert_eq!(st.unconverged_steps, 0);
     assert!(st.max_law_residual <= 1e-7, "{}", st.max_law_residual);
@@ -269,10 +276,18 @@ fn the_split_keeps_every_law_and_the_packing_at_forty_degrees() {
     let (a, b) = (split.cd.as_ref().unwrap(), whole.cd.as_ref().unwrap());
     for (name, st) in [("split", a), ("whole", b)] {
         assert_eq!(st.unconverged_steps, 0, "{name}");
-        assert!(st.max_law_residual <= 1e-7, "{name}: {}", st.max_law_residual);
+        assert!(
+            st.max_law_residual <= 1e-7,
+            "{name}: {}",
+            st.max_law_residual
+        );
     }
     let solved = a.steps - a.quiescent_steps;
-    assert!(a.split_steps * 10 >= solved * 9, "{} of {solved} split", a.split_steps);
+    assert!(
+        a.split_steps * 10 >= solved * 9,
+        "{} of {solved} split",
+        a.split_steps
+    );
     let (ra, rb) = (split.metrics.rho.unwrap(), whole.metrics.rho.unwrap());
     assert!((ra - rb).abs() < 0.005, "ρ split {ra}, whole {rb}");
     let (za, zb) = (split.metrics.z, whole.metrics.z);
@@ -319,7 +334,10 @@ fn a_disk_landing_on_a_held_disk_is_carried_by_the_least_norm_correction() {
     settle(&mut solver, &mut bed, &mut stats, -1.0, 0.3, &mut obs).unwrap();
     stats.finish();
     assert_eq!(stats.unconverged_steps, 0);
-    assert!(stats.split_steps > 0 && stats.split_failures == 0, "{stats:?}");
+    assert!(
+        stats.split_steps > 0 && stats.split_failures == 0,
+        "{stats:?}"
+    );
     assert!(
         (bed.pos[2] - start).length() < 1e-12 * d,
         "disk 1 moved {} d",
@@ -353,10 +371,24 @@ fn a_disk_landing_on_a_held_disk_is_carried_by_the_least_norm_correction() {
             (df - glam::DVec2::new(0.0, 0.5)).length() < 1e-9,
             "pocket force change {df:?} m g dt"
         );
-        assert!((m1 - m0).abs() < 1e-9 * mgdt * d, "torque change {}", m1 - m0);
+        assert!(
+            (m1 - m0).abs() < 1e-9 * mgdt * d,
+            "torque change {}",
+            m1 - m0
+        );
     }
-    let top = obs.contacts.last().unwrap().iter().find(|c| c.a == 3).unwrap();
-    assert!((top.rn / mgdt - 1.0).abs() < 1e-9, "Rn on disk 1 {} m g dt", top.rn / mgdt);
+    let top = obs
+        .contacts
+        .last()
+        .unwrap()
+        .iter()
+        .find(|c| c.a == 3)
+        .unwrap();
+    assert!(
+        (top.rn / mgdt - 1.0).abs() < 1e-9,
+        "Rn on disk 1 {} m g dt",
+        top.rn / mgdt
+    );
 }
 
 #[test]
@@ -375,7 +407,10 @@ fn newton_and_gauss_seidel_agree_within_the_seed_scatter_from_ten_to_ninety_degr
     // an open question of issue #11 (docs/physics.md).
     let scatter = |runs: &[Vec<[f64; 3]>], a: usize, b: usize, q: usize| {
         let diff: f64 = (0..4).map(|i| runs[a][i][q] - runs[b][i][q]).sum::<f64>() / 4.0;
-        let all: Vec<f64> = [a, b].iter().flat_map(|&k| runs[k].iter().map(move |r| r[q])).collect();
+        let all: Vec<f64> = [a, b]
+            .iter()
+            .flat_map(|&k| runs[k].iter().map(move |r| r[q]))
+            .collect();
         let mean = all.iter().sum::<f64>() / all.len() as f64;
         let var = all.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (all.len() - 1) as f64;
         (diff, var.sqrt())
@@ -389,7 +424,11 @@ fn newton_and_gauss_seidel_agree_within_the_seed_scatter_from_ten_to_ninety_degr
             s.box_.width_d = 16.0;
             s.method = Method::Cd;
             let variants: &[(SolverKind, bool)] = if theta_c == 10.0 {
-                &[(SolverKind::Newton, true), (SolverKind::Nlgs, true), (SolverKind::Newton, false)]
+                &[
+                    (SolverKind::Newton, true),
+                    (SolverKind::Nlgs, true),
+                    (SolverKind::Newton, false),
+                ]
             } else {
                 &[(SolverKind::Newton, true), (SolverKind::Nlgs, true)]
             };
@@ -406,7 +445,11 @@ fn newton_and_gauss_seidel_agree_within_the_seed_scatter_from_ten_to_ninety_degr
             assert!(
                 diff.abs() <= sd,
                 "θc {theta_c}: {name} Newton − {} {diff:+.4} against the seed scatter {sd:.4}: {runs:?}",
-                if against == 1 { "Gauss–Seidel" } else { "whole-step Newton" }
+                if against == 1 {
+                    "Gauss–Seidel"
+                } else {
+                    "whole-step Newton"
+                }
             );
         }
     }

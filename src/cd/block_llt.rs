@@ -70,13 +70,8 @@ impl BlockLlt {
         self.col_ptr.push(self.row_idx.len());
         self.values.clear();
         self.values.resize(self.row_idx.len(), 0.0);
-        let sym = SymbolicSparseColMatRef::new_checked(
-            3 * n,
-            3 * n,
-            &self.col_ptr,
-            None,
-            &self.row_idx,
-        );
+        let sym =
+            SymbolicSparseColMatRef::new_checked(3 * n, 3 * n, &self.col_ptr, None, &self.row_idx);
         let symbolic = factorize_symbolic_cholesky(
             sym,
             Side::Lower,

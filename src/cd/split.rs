@@ -218,7 +218,13 @@ impl Solver {
         // A contact that locks rotation (an untied rolling row) holds a
         // disk alone; one that does not (no rolling row, or one at its
         // bound) holds it with another.
-        let weight = |c: &Contact| if self.bed_row_kinds(c).1 && self.tie(c) == 0 { 2 } else { 1 };
+        let weight = |c: &Contact| {
+            if self.bed_row_kinds(c).1 && self.tie(c) == 0 {
+                2
+            } else {
+                1
+            }
+        };
         let need = 2;
         sp.resting.resize(nb, false);
         sp.held.clear();
@@ -358,5 +364,3 @@ impl Solver {
         any
     }
 }
-
-

@@ -2,9 +2,9 @@
 //! active set that keeps it admissible, the factor of its `K = Gᵀ G` and
 //! the conjugate gradients preconditioned by it.
 
+use super::super::block_llt::BlockLlt;
 use super::super::contact::Contact;
 use super::super::{Solver, StepStats};
-use super::super::block_llt::BlockLlt;
 use super::{NONE, Split};
 use crate::bed::Other;
 
@@ -70,10 +70,18 @@ fn bed_rows(
     let rr = c.r_roll;
     let side = |s: f64, r: f64| -> Rows {
         let n = [s * c.n.x, s * c.n.y, 0.0];
-        let roll = if rows.1 { [0.0, 0.0, s * rr / r] } else { [0.0; 3] };
+        let roll = if rows.1 {
+            [0.0, 0.0, s * rr / r]
+        } else {
+            [0.0; 3]
+        };
         [
             [n[0], n[1], tie * roll[2]],
-            if rows.0 { [s * c.t.x, s * c.t.y, 1.0] } else { [0.0; 3] },
+            if rows.0 {
+                [s * c.t.x, s * c.t.y, 1.0]
+            } else {
+                [0.0; 3]
+            },
             if tie != 0.0 { [0.0; 3] } else { roll },
         ]
     };
@@ -169,7 +177,6 @@ impl BedFactor {
 }
 
 impl Solver {
-
     /// Balances the held bed by the least-norm correction of its loaded
     /// contacts' impulses, as an active set: a contact the correction would
     /// leave in tension is dropped (its impulse zero), a rolling row it
@@ -203,7 +210,8 @@ impl Solver {
         }
         bf.cur_bodies.clear();
         bf.cur_bodies.extend(
-            (0..self.v.len() as u32).filter(|&i| sp.held[i as usize] && self.inv_m[i as usize] > 0.0),
+            (0..self.v.len() as u32)
+                .filter(|&i| sp.held[i as usize] && self.inv_m[i as usize] > 0.0),
         );
         if bf.cur_bodies.is_empty() {
             return Ok(());
@@ -267,7 +275,6 @@ impl Solver {
         Err(self.demote(&mut sp.demoted, &sp.bed.changed))
     }
 
-
     /// The rows of this pass's bed contacts, and their bodies' unknowns.
     pub(super) fn bed_system(&self, bf: &mut BedFactor) {
         let mu = self.params.law.mu_r;
@@ -280,12 +287,17 @@ impl Solver {
                 Other::Floor => NONE,
             };
             let a = c.a as usize;
-            let rows = bed_rows(c, self.bed_row_kinds(c), tie_coefficient(tie, mu), moves(a), moves(jb));
+            let rows = bed_rows(
+                c,
+                self.bed_row_kinds(c),
+                tie_coefficient(tie, mu),
+                moves(a),
+                moves(jb),
+            );
             let dofs = [bf.dof[a], if moves(jb) { bf.dof[jb] } else { NONE }];
             bf.rows.push((rows, dofs));
         }
     }
-
 
     /// Stops every held body (to 1e-3 of `tol`): up to two corrections,
     /// each `ΔR = G y` with `K y = f` (`f` the imbalance left) solved by
@@ -321,7 +333,11 @@ impl Solver {
             for (&(k, tie), (rows, dofs)) in bf.contacts.iter().zip(&bf.rows) {
                 let c = self.contacts[k as usize];
                 let z = gather(rows, dofs, &bf.y);
-                let dm = if tie != 0 { tie_coefficient(tie, mu) * z[0] } else { z[2] };
+                let dm = if tie != 0 {
+                    tie_coefficient(tie, mu) * z[0]
+                } else {
+                    z[2]
+                };
                 let d = [p * z[0], p * z[1], p * c.r_roll * dm];
                 self.contacts[k as usize].r = [c.r[0] + d[0], c.r[1] + d[1], c.r[2] + d[2]];
                 self.apply(&c, d);
@@ -330,27 +346,30 @@ impl Solver {
         false
     }
 
-
     /// The tie of a loaded contact: the sign of its torque if its rolling
     /// row is at its bound (to a relative 1e-9), else 0.
     pub(super) fn tie(&self, c: &Contact) -> i8 {
         let law = &self.params.law;
         let bound = law.mu_r * c.r_roll * c.r[0];
-        if law.mu_r.is_finite() && self.bed_row_kinds(c).1 && c.r[2].abs() >= (1.0 - TIE_SHARE) * bound {
+        if law.mu_r.is_finite()
+            && self.bed_row_kinds(c).1
+            && c.r[2].abs() >= (1.0 - TIE_SHARE) * bound
+        {
             if c.r[2] > 0.0 { 1 } else { -1 }
         } else {
             0
         }
     }
 
-
     /// Whether contact `c` has a tangential and a rolling row in this step
     /// (the Newton solver's rule).
     pub(super) fn bed_row_kinds(&self, c: &Contact) -> (bool, bool) {
         let law = &self.params.law;
-        (c.frictional && law.mu_s > 0.0, c.frictional && law.has_rolling_row())
+        (
+            c.frictional && law.mu_s > 0.0,
+            c.frictional && law.has_rolling_row(),
+        )
     }
-
 
     /// Numeric Cholesky factorization of the bed's `K = Gᵀ G` (3 unknowns
     /// per held body), after its symbolic analysis if the bodies changed or
@@ -385,10 +404,20 @@ impl Solver {
                 Other::Floor => NONE,
             };
             let moves = |i: usize| i != NONE && self.inv_m[i] > 0.0;
-            let rows = bed_rows(c, self.bed_row_kinds(c), tie_coefficient(tie, mu), moves(a), moves(jb));
+            let rows = bed_rows(
+                c,
+                self.bed_row_kinds(c),
+                tie_coefficient(tie, mu),
+                moves(a),
+                moves(jb),
+            );
             let dofs = [bf.dof[a], if jb == NONE { NONE } else { bf.dof[jb] }];
             // (s, t, slot): the two diagonal blocks and the one below it.
-            let off = if dofs[1] != NONE && dofs[1] > dofs[0] { (1, 0) } else { (0, 1) };
+            let off = if dofs[1] != NONE && dofs[1] > dofs[0] {
+                (1, 0)
+            } else {
+                (0, 1)
+            };
             for (s, t, slot) in [(0, 0, slots[0]), (1, 1, slots[1]), (off.0, off.1, slots[2])] {
                 let (Some(rs), Some(rt)) = (&rows[s], &rows[t]) else {
                     continue;
@@ -406,7 +435,6 @@ impl Solver {
         }
         bf.llt.factor()
     }
-
 
     /// The pattern of the bed's `K` (a 3×3 block per held body and per pair
     /// of held bodies in contact) and its symbolic Cholesky analysis with an
