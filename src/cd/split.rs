@@ -177,9 +177,10 @@ impl Solver {
 
         // The whole step's laws: where one fails, its held bodies join the
         // moving part.
-        let mut grown = false;
+        let (mut grown, mut failed) = (false, false);
         for c in &self.contacts {
             if self.contact_residual(c) > tol {
+                failed = true;
                 let b = match c.b {
                     Other::Body(j) => Some(j),
                     Other::Floor => None,
@@ -195,7 +196,8 @@ impl Solver {
         if grown {
             return Err(true);
         }
-        if self.law_residual() > tol && !sp.fallback {
+        // (`law_residual` is the largest of these: no second pass.)
+        if failed && !sp.fallback {
             return Err(false);
         }
         Ok(())
