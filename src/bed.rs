@@ -165,18 +165,32 @@ impl Bed {
             if Some(b) == skip && shift == 0.0 {
                 return;
             }
-            let d = p - (self.pos[b] + DVec2::new(shift, 0.0));
-            let dist = d.length();
-            let gap = dist - r - self.radius[b];
+            let (n, gap) = self.pair_gap(p, r, Other::Body(b), shift);
             if gap < tol {
-                f(Other::Body(b), d / dist, gap, shift);
+                f(Other::Body(b), n, gap, shift);
             }
         });
         if self.floor {
-            let gap = p.y - r;
+            let (n, gap) = self.pair_gap(p, r, Other::Floor, 0.0);
             if gap < tol {
-                f(Other::Floor, DVec2::Y, gap, 0.0);
+                f(Other::Floor, n, gap, 0.0);
             }
+        }
+    }
+
+    /// The normal (from `other` to the disk) and gap of a disk of radius
+    /// `r` at `p` and `other` (its image shifted by `shift` in x): the one
+    /// expression of every contact's geometry (grid queries and the
+    /// neighbour list of contact dynamics agree to the last bit).
+    #[inline]
+    pub fn pair_gap(&self, p: DVec2, r: f64, other: Other, shift: f64) -> (DVec2, f64) {
+        match other {
+            Other::Body(b) => {
+                let d = p - (self.pos[b] + DVec2::new(shift, 0.0));
+                let dist = d.length();
+                (d / dist, dist - r - self.radius[b])
+            }
+            Other::Floor => (DVec2::Y, p.y - r),
         }
     }
 

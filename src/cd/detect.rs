@@ -12,11 +12,12 @@ impl Solver {
         self.contacts.clear();
         let alert = self.params.alert;
         let width = bed.width;
-        for a in bed.n_fixed..bed.len() {
+        let mut list = std::mem::take(&mut self.neighbours);
+        list.update(bed, alert, self.params.neighbour_skin);
+        list.for_each_contact(bed, alert, |a, b, n, gap, shift| {
             let ra = bed.radius[a];
-            bed.touching(bed.pos[a], ra, alert, Some(a), |b, n, gap, shift| {
+            {
                 let (bcode, rb, imb, iib) = match b {
-                    Other::Body(j) if j >= a => return, // each pair once, from its higher index
                     Other::Body(j) => (j as u64, bed.radius[j], self.inv_m[j], self.inv_i[j]),
                     Other::Floor => (0x3FFF_FFFF, 0.0, 0.0, 0.0),
                 };
@@ -44,8 +45,9 @@ impl Solver {
                     r: [0.0; 3],
                     status: ContactStatus::Open,
                 });
-            });
-        }
+            }
+        });
+        self.neighbours = list;
         self.contacts.sort_unstable_by_key(|c| c.key);
     }
 

@@ -38,6 +38,7 @@ mod diagnostics;
 mod gauss_seidel;
 mod krylov;
 pub mod law;
+mod neighbours;
 mod newton;
 mod split;
 mod step;
@@ -113,6 +114,10 @@ pub struct CdParams {
     /// Alert distance (m): at least two bodies' travel `2·vmax·dt` per step,
     /// so no contact can close unseen.
     pub alert: f64,
+    /// Detection's neighbour list (`neighbours.rs`) holds the pairs within
+    /// `alert + neighbour_skin` (the skin: one alert distance) and queries
+    /// the grid again for a disk that moved a third of the skin.
+    pub neighbour_skin: f64,
     pub law: Law,
     /// Reference impulse `m g dt` of one disk (kg·m/s).
     pub impulse_scale: f64,
@@ -202,6 +207,7 @@ impl CdParams {
             relaxation: c.relaxation,
             shuffle: c.shuffle,
             alert: (c.alert_d * scene.diameter()).max(2.2 * c.vmax * c.dt),
+            neighbour_skin: (c.alert_d * scene.diameter()).max(2.2 * c.vmax * c.dt),
             law: Law {
                 mu_s: e.sliding_friction.unwrap_or(f64::INFINITY),
                 mu_r,
@@ -244,6 +250,11 @@ pub struct Solver {
     vf: Vec<DVec2>,
     wf: Vec<f64>,
     newton: newton::Newton,
+    /// Detection's neighbour list, kept across steps.
+    neighbours: neighbours::Neighbours,
+    /// The law residual of the current state, where a pass of the step
+    /// already measured it (`step.rs`).
+    known_law_residual: Option<f64>,
     /// The split at the bed at rest (`split.rs`), with its own workspace.
     split: split::Split,
     order: Vec<u32>,
@@ -303,6 +314,8 @@ impl Solver {
             vf: Vec::new(),
             wf: Vec::new(),
             newton: Default::default(),
+            neighbours: Default::default(),
+            known_law_residual: None,
             split: Default::default(),
             order: Vec::new(),
             hot: Vec::new(),

@@ -119,7 +119,10 @@ impl Solver {
                 warm.restore(&mut self.v, &mut self.omega, &mut self.contacts);
             }
             match self.split_in(&mut sp, radius, obs, out, tol) {
-                Ok(()) => {
+                Ok(worst) => {
+                    // The step's law residual, measured by the acceptance
+                    // pass on the state the step ends with.
+                    self.known_law_residual = Some(worst);
                     ok = true;
                     break;
                 }
@@ -138,9 +141,9 @@ impl Solver {
         ok
     }
 
-    /// One attempt. `Err(true)`: bodies of the bed that could not be kept
-    /// at rest were moved to the moving part (`demoted`), try again;
-    /// `Err(false)`: give up.
+    /// One attempt: `Ok` with the step's law residual (m/s). `Err(true)`:
+    /// bodies of the bed that could not be kept at rest were moved to the
+    /// moving part (`demoted`), try again; `Err(false)`: give up.
     fn split_in<O: Observer>(
         &mut self,
         sp: &mut Split,
@@ -148,7 +151,7 @@ impl Solver {
         obs: &mut O,
         out: &mut StepStats,
         tol: f64,
-    ) -> Result<(), bool> {
+    ) -> Result<f64, bool> {
         self.find_held(sp);
         // The moving part: every contact with a body not held.
         self.load_child(sp);
@@ -178,8 +181,11 @@ impl Solver {
         // The whole step's laws: where one fails, its held bodies join the
         // moving part.
         let (mut grown, mut failed) = (false, false);
+        let mut worst: f64 = 0.0;
         for c in &self.contacts {
-            if self.contact_residual(c) > tol {
+            let res = self.contact_residual(c);
+            worst = worst.max(res);
+            if res > tol {
                 failed = true;
                 let b = match c.b {
                     Other::Body(j) => Some(j),
@@ -200,7 +206,7 @@ impl Solver {
         if failed && !sp.fallback {
             return Err(false);
         }
-        Ok(())
+        Ok(worst)
     }
 
     /// `v = vf + M⁻¹ Hᵀ R` from the contacts' impulses.

@@ -23,13 +23,23 @@ impl Solver {
         self.targets();
         self.frictions();
         let mut out = StepStats::default();
+        // A pass that measured the law residual of the state the step ends
+        // with leaves it here, so that it is not measured twice (one pass
+        // over every contact: a tenth of a step on a bed at rest).
+        self.known_law_residual = None;
         let (sweeps, residual, converged) = match self.params.solver {
             SolverKind::Nlgs => self.solve(&bed.radius, obs),
-            SolverKind::Newton if self.quiescent() => {
-                out.quiescent = true;
-                (0, 0.0, true)
+            SolverKind::Newton => {
+                // The exact quiescence check: one residual pass.
+                let warm = self.law_residual();
+                if warm <= self.params.law_tolerance * self.params.gravity * self.params.dt {
+                    out.quiescent = true;
+                    self.known_law_residual = Some(warm);
+                    (0, 0.0, true)
+                } else {
+                    self.newton_step(&bed.radius, obs, &mut out)
+                }
             }
-            SolverKind::Newton => self.newton_step(&bed.radius, obs, &mut out),
         };
         if self.params.solver == SolverKind::Newton && self.params.split {
             let still = self.params.law_tolerance * self.params.gravity * self.params.dt;
@@ -37,7 +47,11 @@ impl Solver {
             sp.mark_resting(self, &bed.radius, still);
             self.split = sp;
         }
-        let law_residual = self.law_residual() / (self.params.gravity * self.params.dt);
+        let law_residual = self
+            .known_law_residual
+            .take()
+            .unwrap_or_else(|| self.law_residual())
+            / (self.params.gravity * self.params.dt);
         let (projection, lift) = self.integrate(bed);
         self.store_impulses();
         self.step_index += 1;
