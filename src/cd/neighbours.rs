@@ -74,7 +74,9 @@ impl Neighbours {
                         // query if the higher one is not queried in this pass.
                         Other::Body(j) if j < a => pairs.push((a as u32, b, shift)),
                         Other::Body(j) if j > a && !requery[j] => {
-                            pairs.push((j as u32, Other::Body(a), -shift))
+                            // The image of `a` seen from `j` (0, not −0).
+                            let back = if shift == 0.0 { 0.0 } else { -shift };
+                            pairs.push((j as u32, Other::Body(a), back))
                         }
                         Other::Body(_) => {}
                         Other::Floor => pairs.push((a as u32, b, 0.0)),
@@ -101,6 +103,121 @@ impl Neighbours {
             if gap < alert {
                 f(a, b, n, gap, shift);
             }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::Scene;
+    use rand::{Rng, SeedableRng};
+    use rand_pcg::Pcg64;
+
+    type Found = Vec<(usize, String, u64, u64, u64, u64)>;
+
+    fn key(
+        a: usize,
+        b: Other,
+        n: DVec2,
+        gap: f64,
+        shift: f64,
+    ) -> (usize, String, u64, u64, u64, u64) {
+        (
+            a,
+            format!("{b:?}"),
+            shift.to_bits(),
+            gap.to_bits(),
+            n.x.to_bits(),
+            n.y.to_bits(),
+        )
+    }
+
+    /// Every pair within `alert` by a grid query of every disk, as
+    /// detection made them before the list.
+    fn by_grid(bed: &Bed, alert: f64) -> Found {
+        let mut out = Vec::new();
+        for a in bed.n_fixed..bed.len() {
+            bed.touching(
+                bed.pos[a],
+                bed.radius[a],
+                alert,
+                Some(a),
+                |b, n, gap, shift| {
+                    if !matches!(b, Other::Body(j) if j >= a) {
+                        out.push(key(a, b, n, gap, shift));
+                    }
+                },
+            );
+        }
+        out.sort();
+        out
+    }
+
+    fn by_list(list: &mut Neighbours, bed: &Bed, alert: f64, skin: f64) -> Found {
+        list.update(bed, alert, skin);
+        let mut out = Vec::new();
+        list.for_each_contact(bed, alert, |a, b, n, gap, shift| {
+            out.push(key(a, b, n, gap, shift))
+        });
+        out.sort();
+        out
+    }
+
+    fn uniform(rng: &mut Pcg64) -> f64 {
+        (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+    }
+
+    /// Disks that jiggle, creep, jump, fall through the periodic boundary
+    /// and are added: after every move the list finds exactly the contacts
+    /// (the same bits) a grid query of every disk finds, on a row substrate
+    /// and on a floor.
+    #[test]
+    fn the_list_finds_the_contacts_a_full_query_finds() {
+        for floor in [false, true] {
+            let mut scene = Scene::default();
+            scene.box_.width_d = 6.0;
+            if floor {
+                scene.substrate.kind = crate::scene::SubstrateKind::Floor;
+            }
+            let mut bed = Bed::new(&scene);
+            let d = 2.0 * scene.radius();
+            let (alert, skin) = (0.1 * d, 0.1 * d);
+            let mut rng = Pcg64::seed_from_u64(3);
+            let mut list = Neighbours::default();
+            let (mut contacts, mut across) = (0, 0);
+            for step in 0..400 {
+                if step % 10 == 0 && bed.n_deposited() < 40 {
+                    let x = uniform(&mut rng) * bed.width;
+                    let y = d * (0.5 + 4.0 * uniform(&mut rng));
+                    bed.push(DVec2::new(x, y), scene.radius());
+                }
+                for i in bed.n_fixed..bed.len() {
+                    let size = match (rng.next_u64() % 20, step % 7) {
+                        (0, _) => 0.5 * d,
+                        (1..=3, _) => 0.05 * d,
+                        (_, 0) => 0.0,
+                        _ => 1e-3 * d,
+                    };
+                    let dx = (2.0 * uniform(&mut rng) - 1.0) * size;
+                    let dy = (2.0 * uniform(&mut rng) - 1.0) * size;
+                    let p = bed.pos[i] + DVec2::new(dx, dy);
+                    bed.pos[i] = DVec2::new(p.x, p.y.clamp(0.5 * d, 6.0 * d));
+                }
+                bed.reindex();
+                let want = by_grid(&bed, alert);
+                contacts += want.len();
+                across += want.iter().filter(|c| f64::from_bits(c.2) != 0.0).count();
+                let got = by_list(&mut list, &bed, alert, skin);
+                let only_got: Vec<_> = got.iter().filter(|c| !want.contains(c)).collect();
+                let only_want: Vec<_> = want.iter().filter(|c| !got.contains(c)).collect();
+                assert!(
+                    only_got.is_empty() && only_want.is_empty(),
+                    "step {step}: list only {only_got:?}, grid only {only_want:?}"
+                );
+            }
+            // The test saw contacts, across the boundary too.
+            assert!(contacts > 1000 && across > 50, "{contacts} {across}");
         }
     }
 }
