@@ -4,7 +4,8 @@
 //!
 //! One time step (`step.rs`) is a list of stages (after rapier and Box2D v3):
 //! 1. `detect` (`detect.rs`): contacts with a gap below the alert distance
-//!    (cell grid, periodic x), sorted by a stable key;
+//!    (periodic x), from a neighbour list that queries the cell grid again
+//!    only for disks that moved (`neighbours.rs`), sorted by a stable key;
 //! 2. `prepare` (`detect.rs`): what needs the velocity at the start of the
 //!    step (touching contacts are closed; the restitution target);
 //! 3. `free_velocities` (`step.rs`): gravity, then the velocity barrier
