@@ -12,11 +12,11 @@ impl Solver {
         self.contacts.clear();
         let alert = self.params.alert;
         let width = bed.width;
-        let mut list = std::mem::take(&mut self.neighbours);
-        list.update(bed, alert, self.params.neighbour_skin);
-        list.for_each_contact(bed, alert, |a, b, n, gap, shift| {
-            let ra = bed.radius[a];
-            {
+        self.neighbours
+            .update(bed, alert, self.params.neighbour_skin);
+        self.neighbours
+            .for_each_contact(bed, alert, |a, b, n, gap, shift| {
+                let ra = bed.radius[a];
                 let (bcode, rb, imb, iib) = match b {
                     Other::Body(j) => (j as u64, bed.radius[j], self.inv_m[j], self.inv_i[j]),
                     Other::Floor => (0x3FFF_FFFF, 0.0, 0.0, 0.0),
@@ -45,9 +45,7 @@ impl Solver {
                     r: [0.0; 3],
                     status: ContactStatus::Open,
                 });
-            }
-        });
-        self.neighbours = list;
+            });
         self.contacts.sort_unstable_by_key(|c| c.key);
     }
 

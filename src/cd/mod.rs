@@ -198,6 +198,7 @@ impl CdParams {
         } else {
             tc.to_radians().tan()
         };
+        let alert = (c.alert_d * scene.diameter()).max(2.2 * c.vmax * c.dt);
         CdParams {
             dt: c.dt,
             gravity: c.gravity,
@@ -207,8 +208,8 @@ impl CdParams {
             max_sweeps: c.max_sweeps as u32,
             relaxation: c.relaxation,
             shuffle: c.shuffle,
-            alert: (c.alert_d * scene.diameter()).max(2.2 * c.vmax * c.dt),
-            neighbour_skin: (c.alert_d * scene.diameter()).max(2.2 * c.vmax * c.dt),
+            alert,
+            neighbour_skin: alert,
             law: Law {
                 mu_s: e.sliding_friction.unwrap_or(f64::INFINITY),
                 mu_r,

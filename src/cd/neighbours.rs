@@ -25,7 +25,8 @@ pub(super) struct Neighbours {
     /// index or the floor, `shift` the periodic image of `b` as seen from
     /// `a`.
     pairs: Vec<(u32, Other, f64)>,
-    /// Per body: its position at its last query.
+    /// Per disk: its position at its last query (fixed bodies never move
+    /// and are never queried).
     at: Vec<DVec2>,
     requery: Vec<bool>,
 }
@@ -83,9 +84,6 @@ impl Neighbours {
                     }
                 },
             );
-        }
-        for i in 0..bed.n_fixed.min(n) {
-            self.at[i] = bed.pos[i];
         }
     }
 
