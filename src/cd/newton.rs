@@ -177,10 +177,13 @@ pub(super) struct Newton {
 const NONE: usize = usize::MAX;
 
 impl Solver {
-    /// Whether every contact law already holds for the warm-started impulses
-    /// (the exact quiescence check: one residual pass, no iteration).
-    pub(super) fn quiescent(&self) -> bool {
-        self.law_residual() <= self.params.law_tolerance * self.params.gravity * self.params.dt
+    /// The exact quiescence check (one residual pass, no iteration):
+    /// whether every contact law already holds for the warm-started
+    /// impulses, and the law residual it measured (m/s).
+    pub(super) fn quiescence(&self) -> (bool, f64) {
+        let residual = self.law_residual();
+        let tol = self.params.law_tolerance * self.params.gravity * self.params.dt;
+        (residual <= tol, residual)
     }
 
     /// One step by the Newton solver: Newton, then up to

@@ -156,7 +156,7 @@ impl Solver {
         // The moving part: every contact with a body not held.
         self.load_child(sp);
         let child = sp.child.as_mut().expect("loaded");
-        if !child.contacts.is_empty() && !child.quiescent() {
+        if !child.contacts.is_empty() && !child.quiescence().0 {
             let mut cs = StepStats::default();
             let (sweeps, _, _) = child.newton_step(radius, obs, &mut cs);
             out.newton_iterations += cs.newton_iterations;

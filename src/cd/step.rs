@@ -29,17 +29,14 @@ impl Solver {
         self.known_law_residual = None;
         let (sweeps, residual, converged) = match self.params.solver {
             SolverKind::Nlgs => self.solve(&bed.radius, obs),
-            SolverKind::Newton => {
-                // The exact quiescence check: one residual pass.
-                let warm = self.law_residual();
-                if warm <= self.params.law_tolerance * self.params.gravity * self.params.dt {
+            SolverKind::Newton => match self.quiescence() {
+                (true, warm) => {
                     out.quiescent = true;
                     self.known_law_residual = Some(warm);
                     (0, 0.0, true)
-                } else {
-                    self.newton_step(&bed.radius, obs, &mut out)
                 }
-            }
+                (false, _) => self.newton_step(&bed.radius, obs, &mut out),
+            },
         };
         if self.params.solver == SolverKind::Newton && self.params.split {
             let still = self.params.law_tolerance * self.params.gravity * self.params.dt;
