@@ -36,6 +36,15 @@ pub(super) struct Contact {
 }
 
 impl Contact {
+    /// Its disk, and the other body if it is one (not the floor).
+    pub(super) fn bodies(&self) -> impl Iterator<Item = usize> {
+        let b = match self.b {
+            Other::Body(j) => Some(j),
+            Other::Floor => None,
+        };
+        std::iter::once(self.a as usize).chain(b)
+    }
+
     pub(super) fn view(&self, point: DVec2) -> CdContactView {
         CdContactView {
             a: self.a as usize,

@@ -260,7 +260,9 @@ impl Solver {
                     let (sweeps, residual, _) = self.solve(radius, obs);
                     (sweeps, residual)
                 };
-            (sweeps, residual, self.law_residual() <= tol)
+            let law_residual = self.law_residual();
+            self.known_law_residual = Some(law_residual);
+            (sweeps, residual, law_residual <= tol)
         }
     }
 

@@ -187,11 +187,7 @@ impl Solver {
             worst = worst.max(res);
             if res > tol {
                 failed = true;
-                let b = match c.b {
-                    Other::Body(j) => Some(j),
-                    Other::Floor => None,
-                };
-                for i in [Some(c.a as usize), b].into_iter().flatten() {
+                for i in c.bodies() {
                     if sp.held[i] && self.inv_m[i] > 0.0 {
                         sp.demoted[i] = true;
                         grown = true;
@@ -265,8 +261,7 @@ impl Solver {
         }
         sp.queue.clear();
         // Seeds: the fixed bodies' contacts and the floor's.
-        for (k, c) in self.contacts.iter().enumerate().filter(|(_, c)| loaded(c)) {
-            let _ = k;
+        for c in self.contacts.iter().filter(|c| loaded(c)) {
             let a = c.a as usize;
             let b_fixed = match c.b {
                 Other::Body(j) => self.inv_m[j] == 0.0,
@@ -357,12 +352,7 @@ impl Solver {
     fn demote(&self, demoted: &mut [bool], contacts: &[u32]) -> bool {
         let mut any = false;
         for &k in contacts {
-            let c = &self.contacts[k as usize];
-            let b = match c.b {
-                Other::Body(j) => Some(j),
-                Other::Floor => None,
-            };
-            for i in [Some(c.a as usize), b].into_iter().flatten() {
+            for i in self.contacts[k as usize].bodies() {
                 if self.inv_m[i] > 0.0 && !demoted[i] {
                     demoted[i] = true;
                     any = true;
