@@ -454,3 +454,39 @@ fn newton_and_gauss_seidel_agree_within_the_seed_scatter_from_ten_to_ninety_degr
         }
     }
 }
+
+#[test]
+fn the_gap_projection_leaves_a_disk_at_rest_where_it_is() {
+    // A disk at rest on the floor (θc = 60°: it holds), another rolling
+    // over it and down to the floor. `x += dt v` leaves the rolling contact
+    // a gap of (v dt)²/2d each step, which the projection closes. The disk
+    // at rest did not move in those steps, so its position is exact: the
+    // rolling disk takes the whole correction. (Shared by inverse mass, as
+    // it was, the correction moved the resting disk by 3e-3 d in this test,
+    // and in a bed pushed disk after disk down to the substrate.)
+    let s = scene(60.0);
+    let t = 70f64.to_radians();
+    let mut bed = common::bed_with(&s, &[], &[(8.0, 0.5), (8.0 + t.sin(), 0.5 + t.cos())]);
+    let (mut solver, mut st) = (Solver::new(&s, &bed), CdStats::default());
+    settle(&mut solver, &mut bed, &mut st, -1.0, 0.01, &mut ()).unwrap();
+    let at_rest = bed.pos[0];
+    settle(&mut solver, &mut bed, &mut st, -1.0, 0.3, &mut ()).unwrap();
+    st.finish();
+    assert_eq!(st.fallbacks, 0);
+    assert!(
+        st.max_projection_d > 1e-6,
+        "nothing was projected: {}",
+        st.max_projection_d
+    );
+    // The rolling disk went over and down.
+    assert!(bed.pos[1].y < 0.6 * s.diameter(), "{:?}", bed.pos[1]);
+    // The resting disk: at most the drift its exact rest allows
+    // (`law_tolerance · g dt` for 0.3 s).
+    let drift = s.cd.law_tolerance * s.cd.gravity * s.cd.dt * 0.3;
+    let moved = (bed.pos[0] - at_rest).length();
+    assert!(
+        moved < drift,
+        "the resting disk moved {} d",
+        moved / s.diameter()
+    );
+}

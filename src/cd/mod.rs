@@ -273,6 +273,11 @@ pub struct Solver {
     /// its own corrections moved each of its two bodies.
     moved: Vec<f64>,
     own: Vec<[f64; 2]>,
+    /// Contacts of each body (CSR), for `project`'s lists of contacts to visit.
+    proj_start: Vec<usize>,
+    proj_list: Vec<u32>,
+    /// Per body: it did not move in this step (`project`).
+    still: Vec<bool>,
     omega_prev: Vec<f64>,
     /// The best iterate of the current step (smallest residual so far).
     best: Snapshot,
@@ -328,6 +333,9 @@ impl Solver {
             pull: Vec::new(),
             moved: Vec::new(),
             own: Vec::new(),
+            proj_start: Vec::new(),
+            proj_list: Vec::new(),
+            still: Vec::new(),
             omega_prev: Vec::new(),
             best: Snapshot::default(),
             held: Vec::new(),

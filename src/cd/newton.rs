@@ -160,6 +160,9 @@ pub(super) struct Newton {
     same_keys: bool,
     /// Scratch: the residual of the refinement.
     resid: Vec<f64>,
+    /// The one friction row the last release moved off its bound `c`:
+    /// `(contact, row, c)` (see `block`).
+    released: Option<(usize, usize, f64)>,
     /// The factor's Jacobians and body lists (for its operator `A0`), and
     /// the low-rank correction to the current system.
     fact_jac: Vec<[(usize, Jac); 2]>,
@@ -294,6 +297,7 @@ impl Solver {
         nw.velocities(gdt);
         let mut settled = false;
         let mut stalled = false;
+        nw.released = None;
         for it in 1..=self.params.newton_max_iterations {
             rep.iterations = it;
             let Ok(step) = nw.eqp_step(&law, &solve, &mut rep) else {
@@ -968,7 +972,20 @@ impl Newton {
 
     /// After a partial step: the rows that reached a bound join it (a
     /// normal impulse at zero opens its contact). Returns how many.
+    ///
+    /// A rolling (or sliding) row released from its bound `c` by the last
+    /// iteration and blocked at once (a step of zero) at the same bound
+    /// goes onto the opposite bound `−c` instead. At `c` its velocity ran
+    /// along its impulse; sticking, its impulse would pass `c` at once: with
+    /// the other statuses as they are, neither is a solution, and the
+    /// primal rule alone can only alternate between the two (measured: a
+    /// 2-cycle to the iteration cap, the commonest way a step failed at
+    /// θc = 40°). The velocity that ran along `c` is the one the opposite
+    /// bound needs, so `−c` is the status the release would reach if the
+    /// iterate could pass through the stick interior. Only the status
+    /// changes; the step is still accepted by the exact law residual alone.
     fn block(&mut self, law: &Law, step: f64, at_bound: f64) -> u32 {
+        let released = self.released.take();
         if step >= 1.0 {
             return 0;
         }
@@ -994,7 +1011,12 @@ impl Newton {
                     let h0 = mu * r[0] - s * r[q];
                     let slope = mu * d[0] - s * d[q];
                     if h0 <= at_bound * (1.0 + mu * r[0]) && slope < 0.0 {
-                        self.rows[k][q] = Row::Bound(s * mu);
+                        let c = s * mu;
+                        self.rows[k][q] = if step <= 0.0 && released == Some((k, q, c)) {
+                            Row::Bound(-c)
+                        } else {
+                            Row::Bound(c)
+                        };
                         changes += 1;
                         break;
                     }
@@ -1013,6 +1035,8 @@ impl Newton {
     fn release(&mut self, eps: f64, flip: f64, single: bool) -> u32 {
         // (contact, row, violation) of the most violated row, for `single`.
         let mut worst: Option<(usize, usize, f64)> = None;
+        // The last friction row released from its bound, for `block`.
+        let mut from_bound = None;
         let mut changes = 0;
         for k in 0..self.rows.len() {
             let (r, u, t, rp) = (self.r[k], self.u[k], self.target[k], self.rprox[k]);
@@ -1040,6 +1064,7 @@ impl Newton {
                             continue;
                         }
                         self.rows[k][q] = Row::Eq;
+                        from_bound = Some((k, q, c));
                         changes += 1;
                     }
                 }
@@ -1048,11 +1073,16 @@ impl Newton {
         if let Some((k, q, _)) = worst {
             if q == 0 {
                 self.close(k);
+                from_bound = None;
             } else {
+                if let Row::Bound(c) = self.rows[k][q] {
+                    from_bound = Some((k, q, c));
+                }
                 self.rows[k][q] = Row::Eq;
             }
             changes = 1;
         }
+        self.released = if changes == 1 { from_bound } else { None };
         changes
     }
 

@@ -147,21 +147,91 @@ impl Solver {
         self.moved.resize(bed.len(), 0.0);
         self.own.clear();
         self.own.resize(self.contacts.len(), [0.0; 2]);
-        self.pull.clear();
+        // Only a contact whose bodies moved since its last visit can decide
+        // otherwise than then (its gap and `allowed` depend on nothing
+        // else), so after the first sweep only those are visited: the same
+        // corrections in the same order, without a pass over every contact
+        // each sweep (in a long chain a sweep moves a few bodies, and
+        // positions converge in tens of sweeps). A body moved by contact
+        // `k` puts its contacts after `k` on this sweep's list (`cur`, a
+        // min-heap, visited in contact order) and the others, `k` with
+        // them, on the next sweep's (`next`).
+        let nc = self.contacts.len();
+        self.proj_start.clear();
+        self.proj_start.resize(bed.len() + 1, 0);
         for c in &self.contacts {
-            let curvature = match c.b {
-                Other::Body(j) => {
-                    let vt = (self.v[c.a as usize] - self.v[j]).dot(c.t) * dt;
-                    vt * vt / (c.ra + c.rb)
-                }
-                Other::Floor => 0.0,
-            };
-            let opened = self.local_velocity(c)[0].max(0.0) * dt;
-            self.pull.push(curvature + opened);
+            self.proj_start[c.a as usize + 1] += 1;
+            if let Other::Body(j) = c.b {
+                self.proj_start[j + 1] += 1;
+            }
         }
-        for _ in 0..self.params.projection_sweeps {
-            let mut worst = 0.0f64;
+        for i in 0..bed.len() {
+            self.proj_start[i + 1] += self.proj_start[i];
+        }
+        self.proj_list.clear();
+        self.proj_list.resize(self.proj_start[bed.len()], 0);
+        {
+            let mut fill = self.proj_start.clone();
             for (k, c) in self.contacts.iter().enumerate() {
+                let a = c.a as usize;
+                self.proj_list[fill[a]] = k as u32;
+                fill[a] += 1;
+                if let Other::Body(j) = c.b {
+                    self.proj_list[fill[j]] = k as u32;
+                    fill[j] += 1;
+                }
+            }
+        }
+        let mut cur = std::collections::BinaryHeap::<std::cmp::Reverse<u32>>::new();
+        let mut in_cur = vec![false; nc];
+        let mut next: Vec<u32> = Vec::new();
+        let mut in_next = vec![false; nc];
+        // Only an exact step tells a body at rest: with Gauss–Seidel a
+        // resting body keeps the solver's error (its tolerance is 100× the
+        // law tolerance), so there every body counts as moving (the
+        // paper's method, unchanged).
+        let still = self.params.law_tolerance * g * dt;
+        let exact = self.params.solver == SolverKind::Newton;
+        self.still.clear();
+        self.still.extend(
+            (0..bed.len()).map(|i| {
+                exact && self.v[i].length() + bed.radius[i] * self.omega[i].abs() <= still
+            }),
+        );
+        // `pull` is computed when first needed (NaN until then).
+        self.pull.clear();
+        self.pull.resize(nc, f64::NAN);
+        for sweep in 0..self.params.projection_sweeps {
+            let mut worst = 0.0f64;
+            if sweep > 0 {
+                if next.is_empty() {
+                    break;
+                }
+                for &k in &next {
+                    in_next[k as usize] = false;
+                    in_cur[k as usize] = true;
+                    cur.push(std::cmp::Reverse(k));
+                }
+                next.clear();
+            }
+            let mut scan = 0usize;
+            loop {
+                let k = if sweep == 0 {
+                    if scan == nc {
+                        break;
+                    }
+                    scan += 1;
+                    scan - 1
+                } else {
+                    match cur.pop() {
+                        Some(std::cmp::Reverse(k)) => {
+                            in_cur[k as usize] = false;
+                            k as usize
+                        }
+                        None => break,
+                    }
+                };
+                let c = &self.contacts[k];
                 let a = c.a as usize;
                 // The other body (`a` itself for the floor), its position
                 // in the image the contact was detected in, its inverse mass.
@@ -175,21 +245,53 @@ impl Solver {
                 let d = bed.pos[a] - pb;
                 let dist = d.length();
                 let gap = dist - c.ra - c.rb;
-                // Loaded: its last local solve (or Newton row) kept it
-                // closed. Not `Rn > 0` alone: under-relaxed Gauss–Seidel
-                // leaves a separating contact a decaying Rn (0.2× a sweep)
-                // that would glue a falling disk to its support.
-                let loaded = c.r[0] > 0.0 && c.status != ContactStatus::Open;
-                // What others moved its bodies by.
-                let mut by_others = self.moved[a] - self.own[k][0];
-                if jb != a {
-                    by_others += self.moved[jb] - self.own[k][1];
-                }
-                let allowed = self.pull[k] + by_others;
-                if gap.abs() <= tol || (gap > 0.0 && !(loaded && gap <= allowed + tol)) {
+                if gap.abs() <= tol {
                     continue;
                 }
-                let ima = self.inv_m[a];
+                if gap > 0.0 {
+                    // Loaded: its last local solve (or Newton row) kept it
+                    // closed. Not `Rn > 0` alone: under-relaxed Gauss–Seidel
+                    // leaves a separating contact a decaying Rn (0.2× a
+                    // sweep) that would glue a falling disk to its support.
+                    let loaded = c.r[0] > 0.0 && c.status != ContactStatus::Open;
+                    if !loaded {
+                        continue;
+                    }
+                    if self.pull[k].is_nan() {
+                        let curvature = match c.b {
+                            Other::Body(j) => {
+                                let vt = (self.v[a] - self.v[j]).dot(c.t) * dt;
+                                vt * vt / (c.ra + c.rb)
+                            }
+                            Other::Floor => 0.0,
+                        };
+                        let opened = self.local_velocity(c)[0].max(0.0) * dt;
+                        self.pull[k] = curvature + opened;
+                    }
+                    // What others moved its bodies by.
+                    let mut by_others = self.moved[a] - self.own[k][0];
+                    if jb != a {
+                        by_others += self.moved[jb] - self.own[k][1];
+                    }
+                    let allowed = self.pull[k] + by_others;
+                    if gap > allowed + tol {
+                        continue;
+                    }
+                }
+                // A body that did not move in this step (slower than the
+                // law tolerance) has an exact position: the step's tangent
+                // error is the moving body's alone, so it takes the whole
+                // correction. (Sharing it pushed a resting bed down, disk by
+                // disk to the substrate, hundreds of sweeps a step.)
+                let (mut ima, mut imb) = (self.inv_m[a], imb);
+                let (sa, sb) = (self.still[a], self.still[jb]);
+                if jb != a && sa != sb {
+                    if sa {
+                        ima = 0.0;
+                    } else {
+                        imb = 0.0;
+                    }
+                }
                 let n = d / dist;
                 let share = gap / (ima + imb);
                 // m·Δy = −n_y·share on a, +n_y·share on b: equal and opposite.
@@ -203,10 +305,27 @@ impl Solver {
                     self.moved[jb] += step_b;
                     self.own[k][1] += step_b;
                 }
-                if imb == 0.0 {
-                    lift -= g * n.y * share;
-                }
+                // m g Δy of the bodies moved: zero when both move.
+                lift += g
+                    * n.y
+                    * share
+                    * (f64::from(u8::from(imb > 0.0)) - f64::from(u8::from(ima > 0.0)));
                 worst = worst.max(gap.abs());
+                for body in [a, jb] {
+                    for &k2 in &self.proj_list[self.proj_start[body]..self.proj_start[body + 1]] {
+                        let k2u = k2 as usize;
+                        if k2u > k {
+                            // Sweep 0 visits every contact anyway.
+                            if sweep > 0 && !in_cur[k2u] {
+                                in_cur[k2u] = true;
+                                cur.push(std::cmp::Reverse(k2));
+                            }
+                        } else if !in_next[k2u] {
+                            in_next[k2u] = true;
+                            next.push(k2);
+                        }
+                    }
+                }
             }
             largest = largest.max(worst);
             if worst <= tol {
