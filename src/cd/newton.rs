@@ -245,28 +245,38 @@ impl Solver {
             // The split's moving part: the whole step is solved instead.
             (0, 0.0, false)
         } else {
-            // Counted fallback: Gauss–Seidel with its CG steps from the
-            // warm start, on the moving part with the bed held at rest if
-            // the bed can carry it (its Newton solver tries first), else on
-            // the whole step.
-            // Either way the step counts as converged only if its laws hold
-            // to the law tolerance, the Newton solver's own test (not
-            // Gauss–Seidel's stopping rule).
-            out.fallback = true;
-            warm.restore(&mut self.v, &mut self.omega, &mut self.contacts);
-            let tol = self.params.law_tolerance * self.params.gravity * self.params.dt;
-            let (sweeps, residual) =
-                if self.params.split && self.split_solve(radius, obs, out, &warm, true) {
-                    (0, 0.0)
-                } else {
-                    warm.restore(&mut self.v, &mut self.omega, &mut self.contacts);
-                    let (sweeps, residual, _) = self.solve(radius, obs);
-                    (sweeps, residual)
-                };
-            let law_residual = self.law_residual();
-            self.known_law_residual = Some(law_residual);
-            (sweeps, residual, law_residual <= tol)
+            self.gs_fallback(radius, obs, out, &warm)
         }
+    }
+
+    /// The counted fallback: Gauss–Seidel with its CG steps from the warm
+    /// start, on the moving part with the bed held at rest if the bed can
+    /// carry it (its Newton solver tries first, unless it already failed on
+    /// the same moving part in this step), else on the whole step. Either
+    /// way the step counts as converged only if its laws hold to the law
+    /// tolerance, the Newton solver's own test (not Gauss–Seidel's stopping
+    /// rule).
+    pub(super) fn gs_fallback<O: Observer>(
+        &mut self,
+        radius: &[f64],
+        obs: &mut O,
+        out: &mut StepStats,
+        warm: &Snapshot,
+    ) -> (u32, f64, bool) {
+        out.fallback = true;
+        warm.restore(&mut self.v, &mut self.omega, &mut self.contacts);
+        let tol = self.params.law_tolerance * self.params.gravity * self.params.dt;
+        let (sweeps, residual) =
+            if self.params.split && self.split_solve(radius, obs, out, warm, true) {
+                (0, 0.0)
+            } else {
+                warm.restore(&mut self.v, &mut self.omega, &mut self.contacts);
+                let (sweeps, residual, _) = self.solve(radius, obs);
+                (sweeps, residual)
+            };
+        let law_residual = self.law_residual();
+        self.known_law_residual = Some(law_residual);
+        (sweeps, residual, law_residual <= tol)
     }
 
     /// Solves the step from the warm start: `vf`, `wf` hold the free

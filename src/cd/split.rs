@@ -64,6 +64,9 @@ pub(super) struct Split {
     /// whole-step Newton solver solved: the moving part's Newton solver
     /// falls back to Gauss–Seidel, and the result is kept even if inexact.
     fallback: bool,
+    /// The attempt of this step whose moving part the Newton solver did
+    /// not solve (the fallback goes to Gauss–Seidel there at once).
+    newton_failed_at: Option<usize>,
     /// Per body: moved to the moving part by an earlier attempt of this
     /// step (see `split_solve`).
     demoted: Vec<bool>,
@@ -111,6 +114,9 @@ impl Solver {
         let tol = self.params.law_tolerance * gdt;
         let mut sp = std::mem::take(&mut self.split);
         sp.fallback = fallback;
+        if !fallback {
+            sp.newton_failed_at = None;
+        }
         sp.demoted.clear();
         sp.demoted.resize(self.v.len(), false);
         let mut ok = false;
@@ -118,7 +124,7 @@ impl Solver {
             if attempt > 0 {
                 warm.restore(&mut self.v, &mut self.omega, &mut self.contacts);
             }
-            match self.split_in(&mut sp, radius, obs, out, tol) {
+            match self.split_in(attempt, &mut sp, radius, obs, out, tol) {
                 Ok(worst) => {
                     // The step's law residual, measured by the acceptance
                     // pass on the state the step ends with.
@@ -146,6 +152,7 @@ impl Solver {
     /// moving part (`demoted`), try again; `Err(false)`: give up.
     fn split_in<O: Observer>(
         &mut self,
+        attempt: usize,
         sp: &mut Split,
         radius: &[f64],
         obs: &mut O,
@@ -158,13 +165,24 @@ impl Solver {
         let child = sp.child.as_mut().expect("loaded");
         if !child.contacts.is_empty() && !child.quiescence().0 {
             let mut cs = StepStats::default();
-            let (sweeps, _, _) = child.newton_step(radius, obs, &mut cs);
+            // In the fallback, the attempt whose moving part Newton did not
+            // solve before has the same moving part (the attempts before it
+            // ran as they did): Gauss–Seidel at once, not the same Newton
+            // iterations again.
+            let (sweeps, _, _) = if sp.fallback && sp.newton_failed_at == Some(attempt) {
+                let mut warm = Snapshot::default();
+                warm.take(0.0, &child.v, &child.omega, &child.contacts);
+                child.gs_fallback(radius, obs, &mut cs, &warm)
+            } else {
+                child.newton_step(radius, obs, &mut cs)
+            };
             out.newton_iterations += cs.newton_iterations;
             out.factorizations += cs.factorizations;
             out.factor_solves += cs.factor_solves;
             out.sweeps += cs.sweeps + sweeps;
             out.symbolic |= cs.symbolic;
             if child.law_residual() > tol && !sp.fallback {
+                sp.newton_failed_at = Some(attempt);
                 return Err(false);
             }
         }
