@@ -100,3 +100,34 @@ pub(super) fn local_velocity(c: &Contact, v: &[DVec2], omega: &[f64]) -> [f64; 3
         omega[a] - wb,
     ]
 }
+
+/// The contacts of each body, as compressed rows: body `i`'s are
+/// `list[start[i]..start[i + 1]]`, in contact order, of the contacts
+/// `keep` selects among `nb` bodies (both sides of a disk–disk contact).
+pub(super) fn contacts_by_body(
+    contacts: &[Contact],
+    nb: usize,
+    keep: impl Fn(&Contact) -> bool,
+    start: &mut Vec<usize>,
+    list: &mut Vec<u32>,
+) {
+    start.clear();
+    start.resize(nb + 1, 0);
+    for c in contacts.iter().filter(|c| keep(c)) {
+        for i in c.bodies() {
+            start[i + 1] += 1;
+        }
+    }
+    for i in 0..nb {
+        start[i + 1] += start[i];
+    }
+    list.clear();
+    list.resize(start[nb], 0);
+    let mut fill = start[..nb].to_vec();
+    for (k, c) in contacts.iter().enumerate().filter(|(_, c)| keep(c)) {
+        for i in c.bodies() {
+            list[fill[i]] = k as u32;
+            fill[i] += 1;
+        }
+    }
+}

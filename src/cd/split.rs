@@ -253,30 +253,8 @@ impl Solver {
         sp.held.extend((0..nb).map(|i| self.inv_m[i] == 0.0));
         sp.count.clear();
         sp.count.resize(nb, 0);
-        sp.start.clear();
-        sp.start.resize(nb + 1, 0);
         let loaded = |c: &Contact| c.r[0] > 0.0;
-        for c in self.contacts.iter().filter(|c| loaded(c)) {
-            sp.start[c.a as usize + 1] += 1;
-            if let Other::Body(j) = c.b {
-                sp.start[j + 1] += 1;
-            }
-        }
-        for i in 0..nb {
-            sp.start[i + 1] += sp.start[i];
-        }
-        sp.list.clear();
-        sp.list.resize(sp.start[nb], 0);
-        let mut fill = sp.start[..nb].to_vec();
-        for (k, c) in self.contacts.iter().enumerate().filter(|(_, c)| loaded(c)) {
-            let a = c.a as usize;
-            sp.list[fill[a]] = k as u32;
-            fill[a] += 1;
-            if let Other::Body(j) = c.b {
-                sp.list[fill[j]] = k as u32;
-                fill[j] += 1;
-            }
-        }
+        super::contact::contacts_by_body(&self.contacts, nb, loaded, &mut sp.start, &mut sp.list);
         sp.queue.clear();
         // Seeds: the fixed bodies' contacts and the floor's.
         for c in self.contacts.iter().filter(|c| loaded(c)) {

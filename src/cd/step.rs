@@ -157,31 +157,13 @@ impl Solver {
         // min-heap, visited in contact order) and the others, `k` with
         // them, on the next sweep's (`next`).
         let nc = self.contacts.len();
-        self.proj_start.clear();
-        self.proj_start.resize(bed.len() + 1, 0);
-        for c in &self.contacts {
-            self.proj_start[c.a as usize + 1] += 1;
-            if let Other::Body(j) = c.b {
-                self.proj_start[j + 1] += 1;
-            }
-        }
-        for i in 0..bed.len() {
-            self.proj_start[i + 1] += self.proj_start[i];
-        }
-        self.proj_list.clear();
-        self.proj_list.resize(self.proj_start[bed.len()], 0);
-        {
-            let mut fill = self.proj_start.clone();
-            for (k, c) in self.contacts.iter().enumerate() {
-                let a = c.a as usize;
-                self.proj_list[fill[a]] = k as u32;
-                fill[a] += 1;
-                if let Other::Body(j) = c.b {
-                    self.proj_list[fill[j]] = k as u32;
-                    fill[j] += 1;
-                }
-            }
-        }
+        super::contact::contacts_by_body(
+            &self.contacts,
+            bed.len(),
+            |_| true,
+            &mut self.proj_start,
+            &mut self.proj_list,
+        );
         let mut cur = std::collections::BinaryHeap::<std::cmp::Reverse<u32>>::new();
         let mut in_cur = vec![false; nc];
         let mut next: Vec<u32> = Vec::new();
