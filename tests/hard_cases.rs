@@ -10,7 +10,7 @@ mod common;
 use common::assert_cd_end_state;
 use glam::DVec2;
 use granrec::bed::{Bed, Other};
-use granrec::cd::{CdStats, Solver, settle};
+use granrec::cd::{CdStats, Solver, SolverKind, settle};
 use granrec::deposition::run;
 use granrec::observer::{CdStepView, Observer};
 use granrec::scene::{Method, Scene, SubstrateKind};
@@ -207,9 +207,13 @@ fn ca_lattice_growth_at_zero_angle_stays_on_sites_over_six_hundred_layers() {
 
 /// CD at θc = 0 on an 8-disk contiguous row: the triangular lattice, layer
 /// by layer; returns (largest lattice deviation in d, layers, guard).
-fn cd_lattice(count: i64) -> (f64, f64, Guard, Scene, granrec::deposition::RunOutput) {
+fn cd_lattice(
+    count: i64,
+    solver: SolverKind,
+) -> (f64, f64, Guard, Scene, granrec::deposition::RunOutput) {
     let mut s = cd_scene(0.0, SubstrateKind::Row, 8.0);
     s.disks.count = count;
+    s.cd.solver = solver;
     let mut g = Guard::new(&s);
     let out = run(&s, &mut g).unwrap();
     let (dev, layers) = lattice_deviation(&out.bed, s.diameter());
@@ -217,10 +221,10 @@ fn cd_lattice(count: i64) -> (f64, f64, Guard, Scene, granrec::deposition::RunOu
 }
 
 /// What the CD growth at θc = 0 must keep, at any size.
-fn assert_cd_zero_angle_growth(count: i64) {
-    let (dev, layers, g, s, out) = cd_lattice(count);
+fn assert_cd_zero_angle_growth(count: i64, solver: SolverKind) {
+    let (dev, layers, g, s, out) = cd_lattice(count, solver);
     eprintln!(
-        "CD θc = 0, {count} disks: steps {}, at the cap {}, overlap {:.2e} d, energy rise {:.2e} / {:.2e} (capped) m g d, ρ {:?}, largest lattice deviation {dev:.2e} d, on sites {:.3}",
+        "CD ({solver:?}) θc = 0, {count} disks: steps {}, at the cap {}, overlap {:.2e} d, energy rise {:.2e} / {:.2e} (capped) m g d, ρ {:?}, largest lattice deviation {dev:.2e} d, on sites {:.3}",
         g.steps,
         g.unconverged,
         g.worst_overlap / g.d,
@@ -268,8 +272,35 @@ fn assert_cd_zero_angle_growth(count: i64) {
         .filter(|&y| y < 1.8)
         .collect();
     assert_eq!(first.len(), 8, "first layer {first:?}");
-    for y in first {
-        assert!((y - 0.5 - H).abs() < 1e-4, "first layer at y = {y} d");
+    // Gauss–Seidel seats every disk of the first layer in its pocket. The
+    // exact solver jams some on a seated neighbour first, as the layers
+    // above jam (measured: 2 of 8, 2.8e-3 d above the pocket): each such
+    // disk must touch a first-layer neighbour and stay within 1e-2 d.
+    let d = s.diameter();
+    let layer: Vec<DVec2> = out.bed.pos[out.bed.n_fixed..]
+        .iter()
+        .copied()
+        .filter(|p| p.y / d < 1.8)
+        .collect();
+    for p in &layer {
+        let y = p.y / d;
+        if (y - 0.5 - H).abs() < 1e-4 {
+            continue;
+        }
+        assert!(
+            solver == SolverKind::Newton && y > 0.5 + H && y < 0.5 + H + 1e-2,
+            "first layer at y = {y} d"
+        );
+        let touches = layer.iter().any(|q| {
+            let mut dx = (q.x - p.x).abs() % out.bed.width;
+            dx = dx.min(out.bed.width - dx);
+            let dist = DVec2::new(dx, q.y - p.y).length();
+            dist > 0.5 * d && dist < d * (1.0 + 1e-6)
+        });
+        assert!(
+            touches,
+            "first-layer disk at y = {y} d, off its pocket, touches no neighbour"
+        );
     }
 }
 
@@ -285,13 +316,27 @@ fn cd_at_zero_angle_grows_stably_and_jams_off_the_lattice() {
     // bounds with a margin over those (docs/physics.md, "Hard cases"). (Up
     // to issue #11, while touching contacts had the target −g/dt, ~10 % of
     // the steps reached the cap and overlaps reached 2e-2 d.)
-    assert_cd_zero_angle_growth(200);
+    assert_cd_zero_angle_growth(200, SolverKind::Nlgs);
+}
+
+#[test]
+fn cd_at_zero_angle_grows_stably_with_the_newton_solver() {
+    // The same case and bounds with the Newton step solver: every step it
+    // solves meets the laws to 1e-7 g·dt, the others fall back to
+    // Gauss–Seidel (counted as unconverged when inexact).
+    assert_cd_zero_angle_growth(200, SolverKind::Newton);
 }
 
 #[test]
 #[ignore = "heavy: 1600 disks of CD, more than 25 minutes; see docs/physics.md"]
 fn cd_at_zero_angle_grows_stably_over_two_hundred_layers() {
-    assert_cd_zero_angle_growth(1600);
+    assert_cd_zero_angle_growth(1600, SolverKind::Nlgs);
+}
+
+#[test]
+#[ignore = "heavy: 1600 disks of CD with the Newton solver, about 13 CPU-minutes; see docs/physics.md"]
+fn cd_at_zero_angle_grows_stably_over_two_hundred_layers_with_the_newton_solver() {
+    assert_cd_zero_angle_growth(1600, SolverKind::Newton);
 }
 
 #[test]

@@ -264,7 +264,7 @@ impl Solver {
                 // law tolerance) has an exact position: the step's tangent
                 // error is the moving body's alone, so it takes the whole
                 // correction. (Sharing it pushed a resting bed down, disk by
-                // disk to the substrate, hundreds of sweeps a step.)
+                // disk to the substrate, tens of sweeps a step.)
                 let (mut ima, mut imb) = (self.inv_m[a], imb);
                 let (sa, sb) = (self.still[a], self.still[jb]);
                 if jb != a && sa != sb {
