@@ -397,14 +397,10 @@ fn newton_and_gauss_seidel_agree_within_the_seed_scatter_from_ten_to_ninety_degr
     // release sequence: on 150-disk, 16 d beds over four paired seeds, the
     // mean Newton − Gauss–Seidel difference of ρ, z and a at each angle is
     // within the seed scatter (the standard deviation over the eight runs).
-    // Except z at 10°: there Gauss–Seidel leaves 21–65 steps a run
-    // unconverged (law residuals up to 5 g·dt, docs/bench/solvers.md) and
-    // its beds come out with more contacts (measured: z 0.14 above
-    // Newton's, the scatter 0.10), with or without the split (the
-    // whole-step solver's z is 0.13 below Gauss–Seidel's on the same
-    // seeds); so at 10° z is held to the whole-step Newton solver's, which
-    // solves every step it accepts exactly, and the Gauss–Seidel gap stays
-    // an open question of issue #11 (docs/physics.md).
+    // (Until the gap projection kept resting bodies in place with the
+    // Newton solver, z at 10° was the exception: Gauss–Seidel's beds had
+    // 0.14 more contacts a disk, the scatter 0.10; now the difference is
+    // -0.02, the scatter 0.08.)
     let scatter = |runs: &[Vec<[f64; 3]>], a: usize, b: usize, q: usize| {
         let diff: f64 = (0..4).map(|i| runs[a][i][q] - runs[b][i][q]).sum::<f64>() / 4.0;
         let all: Vec<f64> = [a, b]
@@ -416,40 +412,26 @@ fn newton_and_gauss_seidel_agree_within_the_seed_scatter_from_ten_to_ninety_degr
         (diff, var.sqrt())
     };
     for theta_c in [10.0, 30.0, 50.0, 70.0, 90.0] {
-        // Newton (with the split), Gauss–Seidel, and at 10° the whole-step
-        // Newton solver.
-        let mut runs: Vec<Vec<[f64; 3]>> = vec![Vec::new(); 3];
+        // Newton (with the split), Gauss–Seidel.
+        let mut runs: Vec<Vec<[f64; 3]>> = vec![Vec::new(); 2];
         for seed in 1..=4 {
             let mut s = common::ca_scene(theta_c, 150, seed);
             s.box_.width_d = 16.0;
             s.method = Method::Cd;
-            let variants: &[(SolverKind, bool)] = if theta_c == 10.0 {
-                &[
-                    (SolverKind::Newton, true),
-                    (SolverKind::Nlgs, true),
-                    (SolverKind::Newton, false),
-                ]
-            } else {
-                &[(SolverKind::Newton, true), (SolverKind::Nlgs, true)]
-            };
-            for (k, &(solver, split)) in variants.iter().enumerate() {
+            for (k, solver) in [SolverKind::Newton, SolverKind::Nlgs]
+                .into_iter()
+                .enumerate()
+            {
                 s.cd.solver = solver;
-                s.cd.split = split;
                 let m = granrec::deposition::run(&s, &mut ()).unwrap().metrics;
                 runs[k].push([m.rho.unwrap(), m.z, m.anisotropy]);
             }
         }
         for (q, name) in ["ρ", "z", "a"].iter().enumerate() {
-            let against = if theta_c == 10.0 && q == 1 { 2 } else { 1 };
-            let (diff, sd) = scatter(&runs, 0, against, q);
+            let (diff, sd) = scatter(&runs, 0, 1, q);
             assert!(
                 diff.abs() <= sd,
-                "θc {theta_c}: {name} Newton − {} {diff:+.4} against the seed scatter {sd:.4}: {runs:?}",
-                if against == 1 {
-                    "Gauss–Seidel"
-                } else {
-                    "whole-step Newton"
-                }
+                "θc {theta_c}: {name} Newton − Gauss–Seidel {diff:+.4} against the seed scatter {sd:.4}: {runs:?}"
             );
         }
     }
