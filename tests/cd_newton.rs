@@ -163,7 +163,8 @@ fn a_cold_column_and_a_leaning_chain_stand_exactly_in_a_handful_of_iterations() 
     assert!(st.max_law_residual <= s.cd.law_tolerance);
     // Each of the 30 contacts may leave a relative velocity up to the law
     // tolerance, so the tip may drift by 30 times that over 0.3 s
-    // (measured: 6e-8 d, a five-hundredth of the bound).
+    // (measured: 1e-8 d, a 2700th of the bound; 6e-8 d while the gap
+    // projection still moved resting disks).
     let drift = 30.0 * s.cd.law_tolerance * s.cd.gravity * s.cd.dt * 0.3;
     assert!(
         largest_move(&before, &bed) < drift,
@@ -205,7 +206,8 @@ fn at_ninety_degrees_newton_and_gauss_seidel_agree_and_meet_ca() {
             newton.metrics.rho.unwrap(),
             nlgs.metrics.rho.unwrap(),
         );
-        // Same step problem, same packing (measured: within 0.0031).
+        // Same step problem, same packing (measured: within 0.0011,
+        // docs/bench/solvers.md's 150-disk rows at 90°).
         assert!(
             (rn - rg).abs() < 0.005,
             "seed {seed}: newton {rn} nlgs {rg}"
@@ -238,7 +240,7 @@ fn the_split_solves_the_steps_the_whole_step_solver_solves_at_ninety_degrees() {
     // bound rows), so the split and the whole-step solver must move every
     // disk alike; the split must do the work (most solved steps) without
     // one step handed back to the whole-step solver. Measured (60 disks,
-    // seed 3): positions equal to 4e-9 d, 183 of 183 solved steps split.
+    // seed 3): positions equal to 4e-9 d, 184 of 184 solved steps split.
     let [split, whole] = split_pair(90.0, 60, 3);
     let d = common::ca_scene(90.0, 60, 3).diameter();
     let moved = split
@@ -269,8 +271,9 @@ fn the_split_solves_the_steps_the_whole_step_solver_solves_at_ninety_degrees() {
 fn the_split_keeps_every_law_and_the_packing_at_forty_degrees() {
     // At θc = 40° rolling rows sit at their bounds and a hyperstatic bed's
     // impulses are not unique, so the two solvers may pick different
-    // solutions and the beds drift apart by a little (measured: 0.009 d at
-    // most, ρ within 1e-4, 60 disks, seed 3); every step is still solved
+    // solutions and the beds may drift apart (measured, 60 disks, seed 3:
+    // 5e-7 d at most, ρ within 1e-9; 0.009 d and 1e-4 while the gap
+    // projection still moved resting disks); every step is still solved
     // to the law tolerance and the packings agree.
     let [split, whole] = split_pair(40.0, 60, 3);
     let (a, b) = (split.cd.as_ref().unwrap(), whole.cd.as_ref().unwrap());
