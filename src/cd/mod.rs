@@ -276,6 +276,12 @@ pub struct Solver {
     /// Contacts of each body (CSR), for `project`'s lists of contacts to visit.
     proj_start: Vec<usize>,
     proj_list: Vec<u32>,
+    /// `project`'s lists of contacts to visit in this sweep (a min-heap)
+    /// and the next, and whether each contact is on them (kept across
+    /// steps: no allocation a step).
+    proj_cur: std::collections::BinaryHeap<std::cmp::Reverse<u32>>,
+    proj_next: Vec<u32>,
+    proj_listed: (Vec<bool>, Vec<bool>),
     /// Per body: it did not move in this step (`project`).
     still: Vec<bool>,
     omega_prev: Vec<f64>,
@@ -335,6 +341,9 @@ impl Solver {
             own: Vec::new(),
             proj_start: Vec::new(),
             proj_list: Vec::new(),
+            proj_cur: std::collections::BinaryHeap::new(),
+            proj_next: Vec::new(),
+            proj_listed: (Vec::new(), Vec::new()),
             still: Vec::new(),
             omega_prev: Vec::new(),
             best: Snapshot::default(),

@@ -164,10 +164,15 @@ impl Solver {
             &mut self.proj_start,
             &mut self.proj_list,
         );
-        let mut cur = std::collections::BinaryHeap::<std::cmp::Reverse<u32>>::new();
-        let mut in_cur = vec![false; nc];
-        let mut next: Vec<u32> = Vec::new();
-        let mut in_next = vec![false; nc];
+        let mut cur = std::mem::take(&mut self.proj_cur);
+        let mut next = std::mem::take(&mut self.proj_next);
+        let (mut in_cur, mut in_next) = std::mem::take(&mut self.proj_listed);
+        cur.clear();
+        next.clear();
+        in_cur.clear();
+        in_cur.resize(nc, false);
+        in_next.clear();
+        in_next.resize(nc, false);
         // Only an exact step tells a body at rest: with Gauss–Seidel a
         // resting body keeps the solver's error (its tolerance is 100× the
         // law tolerance), so there every body counts as moving (the
@@ -314,6 +319,9 @@ impl Solver {
                 break;
             }
         }
+        self.proj_cur = cur;
+        self.proj_next = next;
+        self.proj_listed = (in_cur, in_next);
         (largest, lift)
     }
 }
