@@ -176,47 +176,81 @@ impl Newton {
         self.lr.dirty.len() <= max
     }
 
+    /// The impulse rows of contact `l` (of an operator with statuses
+    /// `rows`) that unknown `q0` of `l` sets, per unit of it: an `Eq` row
+    /// its own, a bound row `c` times the normal's.
+    fn unit_impulse(rows: &[Row; 3], q0: usize) -> [f64; 3] {
+        [0, 1, 2].map(|q| match rows[q] {
+            Row::Eq if q == q0 => 1.0,
+            Row::Bound(c) if q0 == 0 => c,
+            _ => 0.0,
+        })
+    }
+
+    /// One `W` entry's share through body `i`: row `p` of Jacobian `jk`
+    /// against the generalised impulse `g` on the body.
+    #[inline]
+    fn through(&self, i: usize, jk: &super::Jac, p: usize, g: [f64; 3]) -> f64 {
+        let pm = self.pm[i];
+        (jk[p][0] * g[0] + jk[p][1] * g[1]) * pm[0] + jk[p][2] * g[2] * pm[1]
+    }
+
+    /// Sums the `(index, share)` pairs of `acc` by index, in the order they
+    /// were pushed, into the entries `share / g dt + ε δ(index, u)` of an
+    /// `Eq` row or column `u` (`u` always present), sorted by index.
+    fn finish(&self, u: usize, acc: &mut Vec<(usize, f64)>) -> Vec<(usize, f64)> {
+        acc.push((u, 0.0));
+        acc.sort_by_key(|e| e.0);
+        let mut out: Vec<(usize, f64)> = Vec::with_capacity(acc.len());
+        for &(v, x) in acc.iter() {
+            match out.last_mut() {
+                Some(last) if last.0 == v => last.1 += x,
+                _ => out.push((v, 0.0 + x)),
+            }
+        }
+        for e in &mut out {
+            e.1 = e.1 / self.gdt + if e.0 == u { self.eps } else { 0.0 };
+        }
+        out
+    }
+
     /// Row `p` of contact `k` of an operator (`A` or `A0`: its Jacobians,
     /// body lists and statuses; `base(l)` the unified row of contact `l`'s
-    /// normal) applied to `y`: on an `Eq` row `W + εI` applied to the
-    /// impulses the unknowns make (`Eq` rows their own, a bound row `c`
-    /// times the normal's), else the identity.
-    fn lr_row(&self, op: &Op, k: usize, p: usize, y: &dyn Fn(usize) -> f64) -> f64 {
-        let u = (op.base)(k) + p;
+    /// normal), sparse and sorted, with unified row `u`: on an `Eq` row the
+    /// row of `W + εI` on the impulses the unknowns make (`Eq` rows their
+    /// own, a bound row `c` times the normal's), else the unit row. One
+    /// pass over the contacts of the row's bodies; an index it lacks is an
+    /// exact zero.
+    fn lr_row(&self, op: &Op, k: usize, p: usize, u: usize) -> Vec<(usize, f64)> {
         if op.rows[k][p] != Row::Eq {
-            return y(u);
+            return vec![(u, 1.0)];
         }
-        let mut acc = 0.0;
+        let mut acc = Vec::new();
         for (i, jk) in &op.jac[k] {
             if *i == NONE {
                 continue;
             }
-            let mut dq = [0.0; 3];
             for &l in &op.list[op.start[*i]..op.start[*i + 1]] {
                 let l = l as usize;
                 let jl = &op.jac[l].iter().find(|s| s.0 == *i).expect("listed").1;
                 let b = (op.base)(l);
-                let imp = [0, 1, 2].map(|q| match op.rows[l][q] {
-                    Row::Eq => y(b + q),
-                    Row::Bound(c) => c * y(b),
-                    Row::Off | Row::Pending => 0.0,
-                });
-                let g = super::spread(jl, imp);
-                for c in 0..3 {
-                    dq[c] += g[c];
+                for q0 in 0..3 {
+                    let imp = Self::unit_impulse(&op.rows[l], q0);
+                    if imp != [0.0; 3] {
+                        let g = super::spread(jl, imp);
+                        acc.push((b + q0, self.through(*i, jk, p, g)));
+                    }
                 }
             }
-            let pm = self.pm[*i];
-            acc += (jk[p][0] * dq[0] + jk[p][1] * dq[1]) * pm[0] + jk[p][2] * dq[2] * pm[1];
         }
-        acc / self.gdt + self.eps * y(u)
+        self.finish(u, &mut acc)
     }
 
-    /// Row `u` (unified) of the current operator `A` applied to `y`.
-    fn lr_row_cur(&self, u: usize, y: &dyn Fn(usize) -> f64) -> f64 {
+    /// Row `u` (unified) of the current operator `A`.
+    fn lr_row_cur(&self, u: usize) -> Vec<(usize, f64)> {
         let k = self.lr.u_cur[u / 3];
         if k == NONE {
-            return y(u);
+            return vec![(u, 1.0)];
         }
         let base = |l: usize| self.lr.cur_u[l];
         let op = Op {
@@ -226,15 +260,15 @@ impl Newton {
             rows: &self.rows,
             base: &base,
         };
-        self.lr_row(&op, k, u % 3, y)
+        self.lr_row(&op, k, u % 3, u)
     }
 
     /// Row `u` (unified) of the factor's operator `A0` (its statuses and
-    /// Jacobians, its bound rows) applied to `y`.
-    fn lr_row_fact(&self, u: usize, y: &dyn Fn(usize) -> f64) -> f64 {
+    /// Jacobians, its bound rows).
+    fn lr_row_fact(&self, u: usize) -> Vec<(usize, f64)> {
         let k0 = u / 3;
         if k0 >= self.keys.len() {
-            return y(u);
+            return vec![(u, 1.0)];
         }
         let base = |l: usize| 3 * l;
         let op = Op {
@@ -244,32 +278,48 @@ impl Newton {
             rows: &self.fact_rows,
             base: &base,
         };
-        self.lr_row(&op, k0, u % 3, y)
+        self.lr_row(&op, k0, u % 3, u)
     }
 
-    /// Column `u` of the current operator, sparse: the rows of the contacts
-    /// that share a moving body with `u`'s contact (and `u` itself).
+    /// Column `u` of the current operator, sparse and sorted, without its
+    /// zeros: the `Eq` rows of the contacts that share a moving body with
+    /// `u`'s contact (and `u` itself). One pass over those contacts.
     fn lr_column_cur(&self, u: usize) -> Vec<(usize, f64)> {
-        let unit = |v: usize| if v == u { 1.0 } else { 0.0 };
-        let mut rows: Vec<usize> = vec![u];
         let k = self.lr.u_cur[u / 3];
+        let own_eq = k != NONE && self.rows[k][u % 3] == Row::Eq;
+        let mut col = Vec::new();
         if k != NONE {
-            for (i, _) in &self.jac[k] {
-                if *i == NONE {
-                    continue;
+            let imp = Self::unit_impulse(&self.rows[k], u % 3);
+            if imp != [0.0; 3] {
+                let mut acc = Vec::new();
+                for (i, jk) in &self.jac[k] {
+                    if *i == NONE {
+                        continue;
+                    }
+                    let g = super::spread(jk, imp);
+                    for &l in &self.body_list[self.body_start[*i]..self.body_start[*i + 1]] {
+                        let l = l as usize;
+                        let jl = &self.jac[l].iter().find(|s| s.0 == *i).expect("listed").1;
+                        let b = self.lr.cur_u[l];
+                        for q in 0..3 {
+                            if self.rows[l][q] == Row::Eq {
+                                acc.push((b + q, self.through(*i, jl, q, g)));
+                            }
+                        }
+                    }
                 }
-                for &l in &self.body_list[self.body_start[*i]..self.body_start[*i + 1]] {
-                    let b = self.lr.cur_u[l as usize];
-                    rows.extend([b, b + 1, b + 2]);
-                }
+                col = self.finish(u, &mut acc);
             }
         }
-        rows.sort_unstable();
-        rows.dedup();
-        rows.into_iter()
-            .map(|v| (v, self.lr_row_cur(v, &unit)))
-            .filter(|&(_, a)| a != 0.0)
-            .collect()
+        if !own_eq {
+            // Row `u` of `A` is the unit row: its entry is 1, not `W + ε`.
+            match col.binary_search_by_key(&u, |e| e.0) {
+                Ok(i) => col[i].1 = 1.0,
+                Err(i) => col.insert(i, (u, 1.0)),
+            }
+        }
+        col.retain(|&(_, a)| a != 0.0);
+        col
     }
 
     /// `A0⁻¹` on the unified space: the factor on its rows, the identity on
@@ -280,43 +330,33 @@ impl Newton {
         self.lr.solves += 1;
     }
 
-    /// Row `u` of `A − A0`, sparse: the columns of the contacts that share
-    /// a moving body with `u`'s contact, now or in the factor.
+    /// Row `u` of `A − A0`, sparse and sorted, without its zeros.
     fn lr_diff_row(&self, u: usize) -> Vec<(usize, f64)> {
-        let mut cols: Vec<usize> = vec![u];
-        let k = self.lr.u_cur[u / 3];
-        if k != NONE {
-            for (i, _) in &self.jac[k] {
-                if *i != NONE {
-                    for &l in &self.body_list[self.body_start[*i]..self.body_start[*i + 1]] {
-                        let b = self.lr.cur_u[l as usize];
-                        cols.extend([b, b + 1, b + 2]);
-                    }
-                }
+        let a = self.lr_row_cur(u);
+        let a0 = self.lr_row_fact(u);
+        let (mut i, mut j) = (0, 0);
+        let mut out = Vec::with_capacity(a.len().max(a0.len()));
+        while i < a.len() || j < a0.len() {
+            let va = a.get(i).map_or(usize::MAX, |e| e.0);
+            let vb = a0.get(j).map_or(usize::MAX, |e| e.0);
+            let v = va.min(vb);
+            let x = if va == v {
+                i += 1;
+                a[i - 1].1
+            } else {
+                0.0
+            };
+            let y = if vb == v {
+                j += 1;
+                a0[j - 1].1
+            } else {
+                0.0
+            };
+            if x - y != 0.0 {
+                out.push((v, x - y));
             }
         }
-        let k0 = u / 3;
-        if k0 < self.keys.len() {
-            for (i, _) in &self.fact_jac[k0] {
-                if *i != NONE {
-                    let list = &self.fact_body_list
-                        [self.fact_body_start[*i]..self.fact_body_start[*i + 1]];
-                    for &l in list {
-                        let b = 3 * l as usize;
-                        cols.extend([b, b + 1, b + 2]);
-                    }
-                }
-            }
-        }
-        cols.sort_unstable();
-        cols.dedup();
-        cols.into_iter()
-            .filter_map(|v| {
-                let unit = |w: usize| if w == v { 1.0 } else { 0.0 };
-                let a = self.lr_row_cur(u, &unit) - self.lr_row_fact(u, &unit);
-                (a != 0.0).then_some((v, a))
-            })
-            .collect()
+        out
     }
 
     /// Brings every dirty row's columns up to date (the solves they need in
@@ -609,6 +649,58 @@ mod tests {
             .map(|(a, b)| (a - b).abs())
             .fold(0.0, f64::max);
         assert!(diff <= 1e-6 * xn, "solutions differ by {diff} (|x| {xn})");
+    }
+
+    /// The sparse rows and columns the correction is built from are those
+    /// of the operator itself (`Newton::apply` on unit vectors), after
+    /// status changes of every kind: each entry, and no entry missed.
+    #[test]
+    fn sparse_rows_and_columns_are_the_operators() {
+        let (_solver, mut nw) = pile();
+        let eq: Vec<usize> = (0..nw.rows.len())
+            .filter(|&k| nw.rows[k][2] == Row::Eq)
+            .collect();
+        nw.rows[eq[2]][2] = Row::Bound(0.8);
+        nw.rows[eq[3]][1] = Row::Bound(-0.5);
+        nw.rows[eq[5]][1] = Row::Off;
+        nw.rows[eq[8]] = [Row::Off; 3];
+        nw.lr_map();
+        let n = 3 * nw.jac.len();
+        let mut dense = vec![vec![0.0; n]; n];
+        for (c, col) in dense.iter_mut().enumerate() {
+            let mut e = vec![0.0; n];
+            e[c] = 1.0;
+            nw.apply(&e, col);
+        }
+        // Current row `3k + p` is unified row `cur_u[k] + p`.
+        let uni = |i: usize| nw.lr.cur_u[i / 3] + i % 3;
+        let mut checked = 0;
+        for c in 0..n {
+            let sparse = nw.lr_column_cur(uni(c));
+            for r in 0..n {
+                let got = sparse
+                    .iter()
+                    .find(|e| e.0 == uni(r))
+                    .map_or(0.0, |e| e.1);
+                let want = dense[c][r];
+                assert!(
+                    (got - want).abs() <= 1e-12 * want.abs().max(1.0),
+                    "column {c} row {r}: {got} against {want}"
+                );
+                checked += usize::from(want != 0.0);
+            }
+            assert!(sparse.iter().all(|e| e.1 != 0.0), "a stored zero");
+            let row = nw.lr_row_cur(uni(c));
+            for r in 0..n {
+                let got = row.iter().find(|e| e.0 == uni(r)).map_or(0.0, |e| e.1);
+                let want = dense[r][c];
+                assert!(
+                    (got - want).abs() <= 1e-12 * want.abs().max(1.0),
+                    "row {c} column {r}: {got} against {want}"
+                );
+            }
+        }
+        assert!(checked > 10 * n / 3, "{checked} nonzero entries");
     }
 
     /// With no change, nothing is dirty and a solve is one pass over the
