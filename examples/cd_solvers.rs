@@ -29,7 +29,7 @@ struct Group {
     whole: bool,
 }
 
-const HEADER: [&str; 22] = [
+const HEADER: [&str; 23] = [
     "particles",
     "width_d",
     "theta_c",
@@ -52,6 +52,7 @@ const HEADER: [&str; 22] = [
     "split_steps",
     "split_failures",
     "bed_factorizations",
+    "projection_capped_steps",
 ];
 
 fn main() -> Result<()> {
@@ -184,6 +185,7 @@ fn main() -> Result<()> {
                     c.split_steps.to_string(),
                     c.split_failures.to_string(),
                     c.bed_factorizations.to_string(),
+                    c.projection_capped_steps.to_string(),
                 ]);
                 csv.write_record(&row)?;
                 csv.flush()?;
@@ -202,7 +204,7 @@ fn main() -> Result<()> {
 /// The table of the CSV's rows, with the per-step columns derived.
 fn markdown(rows: &[Vec<String>], scaling: bool) -> Result<String> {
     let mut md = String::from(
-        "| disks | width (d) | θc | seed | solver | CPU (s) | steps | quiescent | split | split failed | Newton it./step | factorizations/step | bed factorizations/step | corrected solves/step | GS fallbacks | wait-cap hits | unconverged | max law residual (g·dt) | force imbalance (m g) | overlap (d) | ρ | ρ CA |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| disks | width (d) | θc | seed | solver | CPU (s) | steps | quiescent | split | split failed | Newton it./step | factorizations/step | bed factorizations/step | corrected solves/step | GS fallbacks | wait-cap hits | unconverged | projection at its cap | max law residual (g·dt) | force imbalance (m g) | overlap (d) | ρ | ρ CA |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     let mut per_step = String::new();
     for r in rows {
@@ -215,7 +217,7 @@ fn markdown(rows: &[Vec<String>], scaling: bool) -> Result<String> {
         let solved = (steps - quiet).max(1.0);
         writeln!(
             md,
-            "| {} | {} | {} | {} | {} | {:.2} | {} | {:.0} % | {:.0} % | {} | {:.2} | {:.2} | {:.2} | {:.2} | {} | {} | {} | {:.1e} | {:.1e} | {:.1e} | {:.4} | {:.4} |",
+            "| {} | {} | {} | {} | {} | {:.2} | {} | {:.0} % | {:.0} % | {} | {:.2} | {:.2} | {:.2} | {:.2} | {} | {} | {} | {} | {:.1e} | {:.1e} | {:.1e} | {:.4} | {:.4} |",
             r[0],
             r[1],
             r[2],
@@ -233,6 +235,7 @@ fn markdown(rows: &[Vec<String>], scaling: bool) -> Result<String> {
             r[11],
             r[12],
             r[13],
+            r[22],
             num(14)?,
             num(15)?,
             num(16)?,

@@ -147,6 +147,12 @@ pub fn table(scene: &Scene, out: &RunOutput) -> String {
             cd.mean_contacts,
             cd.visits as f64 / cd.sweeps.max(1) as f64
         );
+        s += &format!(
+            "  CD gap projection       {:.1} sweeps/step mean, {} steps stopped at the sweep cap, largest correction {:.1e} d\n",
+            cd.projection_sweeps as f64 / cd.steps.max(1) as f64,
+            cd.projection_capped_steps,
+            cd.max_projection_d
+        );
         if cd.newton_iterations > 0 || cd.quiescent_steps > 0 {
             s += &format!(
                 "  CD Newton               {} quiescent steps, {} iterations, {} factorizations, {} corrected solves, {} symbolic analyses, {} fallbacks to Gauss–Seidel\n",

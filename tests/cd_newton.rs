@@ -475,3 +475,39 @@ fn the_gap_projection_leaves_a_disk_at_rest_where_it_is() {
         moved / s.diameter()
     );
 }
+
+#[test]
+fn the_gap_projection_reports_its_sweeps_and_its_cap() {
+    // A row of five disks on the floor, each overlapping the next by
+    // 1e-3 d, and nothing moving: the step has nothing to solve but the
+    // projection has to push the row apart, disk after disk. Without a cap
+    // it converges in a few sweeps; capped at one sweep it stops with a gap
+    // still off by more than its tolerance, and says so.
+    let s = scene(60.0);
+    let spacing = 1.0 - 1e-3;
+    let disks: Vec<(f64, f64)> = (0..5).map(|i| (8.0 + spacing * i as f64, 0.5)).collect();
+    let run = |cap: u32| {
+        let mut bed = common::bed_with(&s, &[], &disks);
+        let mut solver = Solver::new(&s, &bed);
+        solver.params.projection_sweeps = cap;
+        let st = solver.step(&mut bed, &mut ());
+        let d = s.diameter();
+        let worst = (1..bed.len())
+            .map(|i| d - (bed.pos[i] - bed.pos[i - 1]).length())
+            .fold(0.0f64, f64::max)
+            / d;
+        (st, worst)
+    };
+    let (free, worst) = run(1000);
+    assert!(!free.projection_capped);
+    assert!(
+        (2..1000).contains(&free.projection_sweeps),
+        "{} sweeps",
+        free.projection_sweeps
+    );
+    assert!(worst <= 1e-8, "overlap {worst} d left");
+    let (capped, worst) = run(1);
+    assert_eq!(capped.projection_sweeps, 1);
+    assert!(capped.projection_capped);
+    assert!(worst > 1e-8, "overlap {worst} d left");
+}

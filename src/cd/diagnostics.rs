@@ -39,8 +39,12 @@ pub struct StepStats {
     pub split: bool,
     pub split_failed: bool,
     pub bed_factorizations: u32,
-    /// Largest position correction of the gap projection, in d.
+    /// Largest position correction of the gap projection, in d; its
+    /// sweeps, and whether it stopped at `CdParams::projection_sweeps`
+    /// with a gap still off by more than `CdParams::projection_tolerance`.
     pub projection: f64,
+    pub projection_sweeps: u32,
+    pub projection_capped: bool,
 }
 
 /// Run-level statistics of contact dynamics.
@@ -103,6 +107,12 @@ pub struct CdStats {
     /// Largest position correction of the gap projection in any step, in d.
     #[serde(default)]
     pub max_projection_d: f64,
+    /// Sweeps of the gap projection over the run, and steps whose
+    /// projection stopped at its sweep cap with a gap still off.
+    #[serde(default)]
+    pub projection_sweeps: u64,
+    #[serde(default)]
+    pub projection_capped_steps: u64,
     /// Releases made because the bed was not at rest after `max_wait_s`.
     #[serde(default)]
     pub wait_cap_hits: u64,
@@ -135,6 +145,8 @@ impl CdStats {
         self.split_failures += s.split_failed as u64;
         self.bed_factorizations += s.bed_factorizations as u64;
         self.max_projection_d = self.max_projection_d.max(s.projection);
+        self.projection_sweeps += s.projection_sweeps as u64;
+        self.projection_capped_steps += s.projection_capped as u64;
     }
 
     /// Records the end state of `bed` as left by `solver`.

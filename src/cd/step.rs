@@ -49,7 +49,7 @@ impl Solver {
             .take()
             .unwrap_or_else(|| self.law_residual())
             / (self.params.gravity * self.params.dt);
-        let (projection, lift) = self.integrate(bed);
+        let projected = self.integrate(bed);
         self.store_impulses();
         self.step_index += 1;
         self.time += self.params.dt;
@@ -67,7 +67,9 @@ impl Solver {
             contacts: self.contacts.len(),
             kinetic_energy: ke,
             max_speed: vmax,
-            projection: projection / (2.0 * bed.max_radius),
+            projection: projected.largest / (2.0 * bed.max_radius),
+            projection_sweeps: projected.sweeps,
+            projection_capped: projected.capped,
             ..out
         };
         self.build_views(bed, obs.wants_cd_contacts());
@@ -80,7 +82,7 @@ impl Solver {
             converged,
             kinetic_energy: ke,
             max_speed: vmax,
-            projection_lift: lift,
+            projection_lift: projected.lift,
             bed,
             velocities: &self.v,
             omegas: &self.omega,
@@ -102,7 +104,7 @@ impl Solver {
         }
     }
 
-    pub(super) fn integrate(&mut self, bed: &mut Bed) -> (f64, f64) {
+    pub(super) fn integrate(&mut self, bed: &mut Bed) -> Projected {
         let dt = self.params.dt;
         for i in bed.n_fixed..bed.len() {
             bed.pos[i] += self.v[i] * dt;
@@ -125,9 +127,7 @@ impl Solver {
     /// sweeps at most, until every gap is within `projection_tolerance`).
     /// Only positions move, along normals: no velocity, impulse or rotation
     /// changes, and a disk at rest on touching contacts is not touched.
-    /// Returns the largest correction, in m, and the potential energy it
-    /// added (J).
-    pub(super) fn project(&mut self, bed: &mut Bed) -> (f64, f64) {
+    pub(super) fn project(&mut self, bed: &mut Bed) -> Projected {
         let tol = self.params.projection_tolerance;
         let width = bed.width;
         let mut largest = 0.0f64;
@@ -188,6 +188,8 @@ impl Solver {
         // `pull` is computed when first needed (NaN until then).
         self.pull.clear();
         self.pull.resize(nc, f64::NAN);
+        let mut sweeps = 0;
+        let mut capped = false;
         for sweep in 0..self.params.projection_sweeps {
             let mut worst = 0.0f64;
             if sweep > 0 {
@@ -201,6 +203,7 @@ impl Solver {
                 }
                 next.clear();
             }
+            sweeps = sweep + 1;
             let mut scan = 0usize;
             loop {
                 let k = if sweep == 0 {
@@ -318,10 +321,26 @@ impl Solver {
             if worst <= tol {
                 break;
             }
+            capped = sweeps == self.params.projection_sweeps;
         }
         self.proj_cur = cur;
         self.proj_next = next;
         self.proj_listed = (in_cur, in_next);
-        (largest, lift)
+        Projected {
+            largest,
+            lift,
+            sweeps,
+            capped,
+        }
     }
+}
+
+/// What the gap projection did: its largest correction (m), the potential
+/// energy it added (J), its sweeps, and whether it stopped at its sweep cap
+/// with a correction above its tolerance in the last sweep.
+pub(super) struct Projected {
+    largest: f64,
+    lift: f64,
+    sweeps: u32,
+    capped: bool,
 }

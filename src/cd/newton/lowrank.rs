@@ -678,10 +678,7 @@ mod tests {
         for c in 0..n {
             let sparse = nw.lr_column_cur(uni(c));
             for r in 0..n {
-                let got = sparse
-                    .iter()
-                    .find(|e| e.0 == uni(r))
-                    .map_or(0.0, |e| e.1);
+                let got = sparse.iter().find(|e| e.0 == uni(r)).map_or(0.0, |e| e.1);
                 let want = dense[c][r];
                 assert!(
                     (got - want).abs() <= 1e-12 * want.abs().max(1.0),
