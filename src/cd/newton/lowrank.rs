@@ -674,28 +674,28 @@ mod tests {
         }
         // Current row `3k + p` is unified row `cur_u[k] + p`.
         let uni = |i: usize| nw.lr.cur_u[i / 3] + i % 3;
-        let mut checked = 0;
-        for c in 0..n {
-            let sparse = nw.lr_column_cur(uni(c));
+        // `sparse` (unified indices) against `want(r)` for every current `r`.
+        let agrees = |sparse: &[(usize, f64)], want: &dyn Fn(usize) -> f64, what: &str| {
             for r in 0..n {
                 let got = sparse.iter().find(|e| e.0 == uni(r)).map_or(0.0, |e| e.1);
-                let want = dense[c][r];
+                let w = want(r);
                 assert!(
-                    (got - want).abs() <= 1e-12 * want.abs().max(1.0),
-                    "column {c} row {r}: {got} against {want}"
-                );
-                checked += usize::from(want != 0.0);
-            }
-            assert!(sparse.iter().all(|e| e.1 != 0.0), "a stored zero");
-            let row = nw.lr_row_cur(uni(c));
-            for r in 0..n {
-                let got = row.iter().find(|e| e.0 == uni(r)).map_or(0.0, |e| e.1);
-                let want = dense[r][c];
-                assert!(
-                    (got - want).abs() <= 1e-12 * want.abs().max(1.0),
-                    "row {c} column {r}: {got} against {want}"
+                    (got - w).abs() <= 1e-12 * w.abs().max(1.0),
+                    "{what}, entry {r}: {got} against {w}"
                 );
             }
+        };
+        let mut checked = 0;
+        for c in 0..n {
+            let column = nw.lr_column_cur(uni(c));
+            agrees(&column, &|r| dense[c][r], &format!("column {c}"));
+            assert!(column.iter().all(|e| e.1 != 0.0), "a stored zero");
+            checked += dense[c].iter().filter(|&&x| x != 0.0).count();
+            agrees(
+                &nw.lr_row_cur(uni(c)),
+                &|r| dense[r][c],
+                &format!("row {c}"),
+            );
         }
         assert!(checked > 10 * n / 3, "{checked} nonzero entries");
     }
