@@ -127,6 +127,7 @@ impl Solver {
     /// sweeps at most, until every gap is within `projection_tolerance`).
     /// Only positions move, along normals: no velocity, impulse or rotation
     /// changes, and a disk at rest on touching contacts is not touched.
+    /// Returns what it did ([`Projected`]).
     pub(super) fn project(&mut self, bed: &mut Bed) -> Projected {
         let tol = self.params.projection_tolerance;
         let width = bed.width;
