@@ -29,7 +29,7 @@ struct Group {
     whole: bool,
 }
 
-const HEADER: [&str; 23] = [
+const HEADER: [&str; 24] = [
     "particles",
     "width_d",
     "theta_c",
@@ -53,6 +53,7 @@ const HEADER: [&str; 23] = [
     "split_failures",
     "bed_factorizations",
     "projection_capped_steps",
+    "projection_direct_phases",
 ];
 
 fn main() -> Result<()> {
@@ -186,6 +187,7 @@ fn main() -> Result<()> {
                     c.split_failures.to_string(),
                     c.bed_factorizations.to_string(),
                     c.projection_capped_steps.to_string(),
+                    c.projection_direct_phases.to_string(),
                 ]);
                 csv.write_record(&row)?;
                 csv.flush()?;
@@ -204,7 +206,7 @@ fn main() -> Result<()> {
 /// The table of the CSV's rows, with the per-step columns derived.
 fn markdown(rows: &[Vec<String>], scaling: bool) -> Result<String> {
     let mut md = String::from(
-        "| disks | width (d) | θc | seed | solver | CPU (s) | steps | quiescent | split | split failed | Newton it./step | factorizations/step | bed factorizations/step | corrected solves/step | GS fallbacks | wait-cap hits | unconverged | projection at its cap | max law residual (g·dt) | force imbalance (m g) | overlap (d) | ρ | ρ CA |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| disks | width (d) | θc | seed | solver | CPU (s) | steps | quiescent | split | split failed | Newton it./step | factorizations/step | bed factorizations/step | corrected solves/step | GS fallbacks | wait-cap hits | unconverged | projection at its cap | projection direct phases | max law residual (g·dt) | force imbalance (m g) | overlap (d) | ρ | ρ CA |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     let mut per_step = String::new();
     for r in rows {
@@ -217,7 +219,7 @@ fn markdown(rows: &[Vec<String>], scaling: bool) -> Result<String> {
         let solved = (steps - quiet).max(1.0);
         writeln!(
             md,
-            "| {} | {} | {} | {} | {} | {:.2} | {} | {:.0} % | {:.0} % | {} | {:.2} | {:.2} | {:.2} | {:.2} | {} | {} | {} | {} | {:.1e} | {:.1e} | {:.1e} | {:.4} | {:.4} |",
+            "| {} | {} | {} | {} | {} | {:.2} | {} | {:.0} % | {:.0} % | {} | {:.2} | {:.2} | {:.2} | {:.2} | {} | {} | {} | {} | {} | {:.1e} | {:.1e} | {:.1e} | {:.4} | {:.4} |",
             r[0],
             r[1],
             r[2],
@@ -236,6 +238,7 @@ fn markdown(rows: &[Vec<String>], scaling: bool) -> Result<String> {
             r[12],
             r[13],
             r[22],
+            r[23],
             num(14)?,
             num(15)?,
             num(16)?,

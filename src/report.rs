@@ -148,8 +148,9 @@ pub fn table(scene: &Scene, out: &RunOutput) -> String {
             cd.visits as f64 / cd.sweeps.max(1) as f64
         );
         s += &format!(
-            "  CD gap projection       {:.1} sweeps/step mean, {} steps stopped at the sweep cap, largest correction {:.1e} d\n",
+            "  CD gap projection       {:.1} sweeps/step mean, {} direct phases, {} steps stopped at the sweep cap, largest correction {:.1e} d\n",
             cd.projection_sweeps as f64 / cd.steps.max(1) as f64,
+            cd.projection_direct_phases,
             cd.projection_capped_steps,
             cd.max_projection_d
         );

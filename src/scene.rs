@@ -172,6 +172,12 @@ pub struct CdSpec {
     /// the whole step holds. `false` solves every step whole.
     #[serde(skip_serializing_if = "is_true")]
     pub split: bool,
+    /// Newton: where the gap projection's position Gauss–Seidel stalls, a
+    /// direct (Gauss–Newton) phase on the gaps it is closing
+    /// (docs/physics.md, "Gap projection"). `false`: the sweeps alone, as
+    /// Gauss–Seidel has them.
+    #[serde(skip_serializing_if = "is_true")]
+    pub projection_direct: bool,
 }
 fn is_true(b: &bool) -> bool {
     *b
@@ -268,6 +274,7 @@ impl Default for CdSpec {
             regularization: DEFAULT_REGULARIZATION,
             newton_max_iterations: DEFAULT_NEWTON_MAX_ITERATIONS,
             split: true,
+            projection_direct: true,
         }
     }
 }

@@ -273,9 +273,10 @@ fn assert_cd_zero_angle_growth(count: i64, solver: SolverKind) {
         .collect();
     assert_eq!(first.len(), 8, "first layer {first:?}");
     // Gauss–Seidel seats every disk of the first layer in its pocket. The
-    // exact solver jams some on a seated neighbour first, as the layers
-    // above jam (measured: 2 of 8, 2.8e-3 d above the pocket): each such
-    // disk must touch a first-layer neighbour and stay within 1e-2 d.
+    // exact solver may jam some on a seated neighbour first, as the layers
+    // above jam (measured: 2 of 8, 2.8e-3 d above the pocket, before its gap
+    // projection had a direct phase; none since): each such disk must
+    // touch a first-layer neighbour and stay within 1e-2 d.
     let d = s.diameter();
     let layer: Vec<DVec2> = out.bed.pos[out.bed.n_fixed..]
         .iter()

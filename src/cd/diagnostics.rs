@@ -45,6 +45,8 @@ pub struct StepStats {
     pub projection: f64,
     pub projection_sweeps: u32,
     pub projection_capped: bool,
+    /// Direct phases of the gap projection (`projection.rs`).
+    pub projection_direct: u32,
 }
 
 /// Run-level statistics of contact dynamics.
@@ -113,6 +115,9 @@ pub struct CdStats {
     pub projection_sweeps: u64,
     #[serde(default)]
     pub projection_capped_steps: u64,
+    /// Direct phases of the gap projection over the run.
+    #[serde(default)]
+    pub projection_direct_phases: u64,
     /// Releases made because the bed was not at rest after `max_wait_s`.
     #[serde(default)]
     pub wait_cap_hits: u64,
@@ -147,6 +152,7 @@ impl CdStats {
         self.max_projection_d = self.max_projection_d.max(s.projection);
         self.projection_sweeps += s.projection_sweeps as u64;
         self.projection_capped_steps += s.projection_capped as u64;
+        self.projection_direct_phases += s.projection_direct as u64;
     }
 
     /// Records the end state of `bed` as left by `solver`.

@@ -20,7 +20,9 @@
 //!    reuse in `newton/lowrank.rs`); then the law residual is measured
 //!    (`diagnostics.rs`);
 //! 7. `integrate` (`step.rs`): `x += dt v`, `φ += dt ω` (Moreau–Jean,
-//!    θ = 1), then the gap projection `project`;
+//!    θ = 1), then the gap projection (`projection.rs`: position
+//!    Gauss–Seidel, and with the Newton solver a direct phase where it
+//!    stalls);
 //! 8. `store_impulses` (`detect.rs`) for the next warm start.
 //!
 //! `contact.rs` holds the contact and the maps between body and contact
@@ -41,6 +43,7 @@ mod krylov;
 pub mod law;
 mod neighbours;
 mod newton;
+mod projection;
 mod split;
 mod step;
 
@@ -176,6 +179,22 @@ pub struct CdParams {
     /// then over-determined the next step (docs/physics.md).
     pub projection_tolerance: f64,
     pub projection_sweeps: u32,
+    /// Gap projection, direct phase (`projection.rs`; Newton solver with
+    /// `cd.projection_direct`, else `projection_stall = 0`): it starts where the
+    /// sweeps' worst correction is above `projection_stall_ratio` (0.5) ×
+    /// the worst `projection_stall` (10) sweeps earlier, at most twice a
+    /// step (`projection_stall = 0` turns it off). At most
+    /// `projection_iterations` (8) Gauss–Newton steps on
+    /// `(W + κ JᵀJ) Δx = −κ Jᵀ g`, with `κ = projection_penalty` (1e8) ×
+    /// the largest mass, bodies at rest weighted `projection_still_weight`
+    /// (1e4) in `W` (Newton solver), and a step that moves a body more than
+    /// `projection_trust` (100) × the worst held gap damped.
+    pub projection_stall: u32,
+    pub projection_stall_ratio: f64,
+    pub projection_iterations: u32,
+    pub projection_penalty: f64,
+    pub projection_still_weight: f64,
+    pub projection_trust: f64,
     /// Newton: try the split at the bed at rest first (`split.rs`).
     pub split: bool,
     /// Newton: a step it does not solve is solved by Gauss–Seidel from the
@@ -231,6 +250,17 @@ impl CdParams {
             newton_linear_share: 1e-3,
             projection_tolerance: 1e-9 * scene.diameter(),
             projection_sweeps: 1000,
+            // Gauss–Seidel, the paper's method, keeps the sweeps alone.
+            projection_stall: if c.solver == SolverKind::Newton && c.projection_direct {
+                10
+            } else {
+                0
+            },
+            projection_stall_ratio: 0.5,
+            projection_iterations: 8,
+            projection_penalty: 1e8,
+            projection_still_weight: 1e4,
+            projection_trust: 100.0,
             split: c.split,
             newton_gs_fallback: true,
         }
@@ -284,6 +314,9 @@ pub struct Solver {
     proj_listed: (Vec<bool>, Vec<bool>),
     /// Per body: it did not move in this step (`project`).
     still: Vec<bool>,
+    /// `project`'s direct phase: the contacts it holds, its workspace.
+    proj_held: Vec<u8>,
+    proj_direct: projection::Direct,
     omega_prev: Vec<f64>,
     /// The best iterate of the current step (smallest residual so far).
     best: Snapshot,
@@ -345,6 +378,8 @@ impl Solver {
             proj_next: Vec::new(),
             proj_listed: (Vec::new(), Vec::new()),
             still: Vec::new(),
+            proj_held: Vec::new(),
+            proj_direct: Default::default(),
             omega_prev: Vec::new(),
             best: Snapshot::default(),
             held: Vec::new(),

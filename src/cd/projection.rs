@@ -1,0 +1,564 @@
+//! The gap projection after `x += dt·v`: position Gauss–Seidel along the
+//! contact normals, and where it stalls, a direct phase (Gauss–Newton on
+//! the gaps it is closing, with a sparse Cholesky factor) before its
+//! sweeps go on.
+
+use super::block_llt::BlockLlt;
+use super::{Solver, SolverKind};
+use crate::bed::{Bed, Other};
+use crate::observer::ContactStatus;
+use glam::DVec2;
+
+impl Solver {
+    /// Gap projection, after the positions have moved: no contact ends
+    /// overlapped, and a loaded contact (`Rn > 0`, not open) ends touching
+    /// again if this step opened it. `x += dt·v` moves a disk along the
+    /// tangent of its path: one rolling over a support at speed v leaves a
+    /// gap of `(v dt)²/2d` however exact the step (4e-3 d at the barrier),
+    /// whose closing target would over-determine the next step (`targets`).
+    /// Each contact moves its two bodies along its current normal, in
+    /// proportion to their inverse masses, to the exact gap zero (a
+    /// nonlinear Gauss–Seidel on positions, `CdParams::projection_sweeps`
+    /// sweeps at most, until every gap is within `projection_tolerance`).
+    /// Only positions move, along normals: no velocity, impulse or rotation
+    /// changes, and a disk at rest on touching contacts is not touched.
+    /// Returns what it did ([`Projected`]).
+    pub(super) fn project(&mut self, bed: &mut Bed) -> Projected {
+        let tol = self.params.projection_tolerance;
+        let mut largest = 0.0f64;
+        let mut lift = 0.0;
+        let g = self.params.gravity;
+        let dt = self.params.dt;
+        // How far each loaded contact may be pulled closed: the gap this
+        // step opened. That is the gap of the tangent step of its relative
+        // motion, `(vt dt)²/2L` about a disk of centre distance L (taken
+        // twice), the normal velocity an inexact solve left it (`un dt`,
+        // zero when the step is exact), and how far the projection's other
+        // corrections have moved its two bodies (`moved` less its own). A
+        // gap that was there before the step is left to the next step's
+        // target, and a disk locked in place is not pulled: the projection
+        // cannot let it creep.
+        self.moved.clear();
+        self.moved.resize(bed.len(), 0.0);
+        self.own.clear();
+        self.own.resize(self.contacts.len(), [0.0; 2]);
+        // Only a contact whose bodies moved since its last visit can decide
+        // otherwise than then (its gap and `allowed` depend on nothing
+        // else), so after the first sweep only those are visited: the same
+        // corrections in the same order, without a pass over every contact
+        // each sweep (in a long chain a sweep moves a few bodies, and
+        // positions converge in tens of sweeps). A body moved by contact
+        // `k` puts its contacts after `k` on this sweep's list (`cur`, a
+        // min-heap, visited in contact order) and the others, `k` with
+        // them, on the next sweep's (`next`).
+        let nc = self.contacts.len();
+        super::contact::contacts_by_body(
+            &self.contacts,
+            bed.len(),
+            |_| true,
+            &mut self.proj_start,
+            &mut self.proj_list,
+        );
+        let mut cur = std::mem::take(&mut self.proj_cur);
+        let mut next = std::mem::take(&mut self.proj_next);
+        let (mut in_cur, mut in_next) = std::mem::take(&mut self.proj_listed);
+        cur.clear();
+        next.clear();
+        in_cur.clear();
+        in_cur.resize(nc, false);
+        in_next.clear();
+        in_next.resize(nc, false);
+        // Only an exact step tells a body at rest: with Gauss–Seidel a
+        // resting body keeps the solver's error (its tolerance is 100× the
+        // law tolerance), so there every body counts as moving (the
+        // paper's method, unchanged).
+        let still = self.params.law_tolerance * g * dt;
+        let exact = self.params.solver == SolverKind::Newton;
+        self.still.clear();
+        self.still.extend(
+            (0..bed.len()).map(|i| {
+                exact && self.v[i].length() + bed.radius[i] * self.omega[i].abs() <= still
+            }),
+        );
+        // `pull` is computed when first needed (NaN until then).
+        self.pull.clear();
+        self.pull.resize(nc, f64::NAN);
+        let mut sweeps = 0;
+        let mut capped = false;
+        let mut direct = 0;
+        let mut history: Vec<f64> = Vec::new();
+        for sweep in 0..self.params.projection_sweeps {
+            let mut worst = 0.0f64;
+            if sweep > 0 {
+                if next.is_empty() {
+                    break;
+                }
+                for &k in &next {
+                    in_next[k as usize] = false;
+                    in_cur[k as usize] = true;
+                    cur.push(std::cmp::Reverse(k));
+                }
+                next.clear();
+            }
+            sweeps = sweep + 1;
+            let mut scan = 0usize;
+            loop {
+                let k = if sweep == 0 {
+                    if scan == nc {
+                        break;
+                    }
+                    scan += 1;
+                    scan - 1
+                } else {
+                    match cur.pop() {
+                        Some(std::cmp::Reverse(k)) => {
+                            in_cur[k as usize] = false;
+                            k as usize
+                        }
+                        None => break,
+                    }
+                };
+                let c = self.contacts[k];
+                let a = c.a as usize;
+                let (jb, d, gap) = self.geometry(bed, k);
+                let imb = if jb == a { 0.0 } else { self.inv_m[jb] };
+                let dist = d.length();
+                if gap.abs() <= tol {
+                    continue;
+                }
+                if gap > 0.0 {
+                    // Loaded: its last local solve (or Newton row) kept it
+                    // closed. Not `Rn > 0` alone: under-relaxed Gauss–Seidel
+                    // leaves a separating contact a decaying Rn (0.2× a
+                    // sweep) that would glue a falling disk to its support.
+                    let loaded = c.r[0] > 0.0 && c.status != ContactStatus::Open;
+                    if !loaded {
+                        continue;
+                    }
+                    if gap > self.allowed(k) + tol {
+                        continue;
+                    }
+                }
+                // A body that did not move in this step (slower than the
+                // law tolerance) has an exact position: the step's tangent
+                // error is the moving body's alone, so it takes the whole
+                // correction. (Sharing it pushed a resting bed down, disk by
+                // disk to the substrate, tens of sweeps a step.)
+                let (mut ima, mut imb) = (self.inv_m[a], imb);
+                let (sa, sb) = (self.still[a], self.still[jb]);
+                if jb != a && sa != sb {
+                    if sa {
+                        ima = 0.0;
+                    } else {
+                        imb = 0.0;
+                    }
+                }
+                let n = d / dist;
+                let share = gap / (ima + imb);
+                // m·Δy = −n_y·share on a, +n_y·share on b: equal and opposite.
+                bed.pos[a] -= n * (share * ima);
+                let step_a = (share * ima).abs();
+                self.moved[a] += step_a;
+                self.own[k][0] += step_a;
+                if jb != a {
+                    bed.pos[jb] += n * (share * imb);
+                    let step_b = (share * imb).abs();
+                    self.moved[jb] += step_b;
+                    self.own[k][1] += step_b;
+                }
+                // m g Δy of the bodies moved: zero when both move.
+                lift += g
+                    * n.y
+                    * share
+                    * (f64::from(u8::from(imb > 0.0)) - f64::from(u8::from(ima > 0.0)));
+                worst = worst.max(gap.abs());
+                for body in [a, jb] {
+                    for &k2 in &self.proj_list[self.proj_start[body]..self.proj_start[body + 1]] {
+                        let k2u = k2 as usize;
+                        if k2u > k {
+                            // Sweep 0 visits every contact anyway.
+                            if sweep > 0 && !in_cur[k2u] {
+                                in_cur[k2u] = true;
+                                cur.push(std::cmp::Reverse(k2));
+                            }
+                        } else if !in_next[k2u] {
+                            in_next[k2u] = true;
+                            next.push(k2);
+                        }
+                    }
+                }
+            }
+            largest = largest.max(worst);
+            if worst <= tol {
+                break;
+            }
+            capped = sweeps == self.params.projection_sweeps;
+            // Stalled: the worst correction has not halved in the last
+            // `projection_stall` sweeps. One direct phase, then the sweeps
+            // go on over every contact (they find the gaps it closed within
+            // the tolerance, and check the contacts it did not hold).
+            history.push(worst);
+            let stall = self.params.projection_stall as usize;
+            if !capped
+                && stall > 0
+                && direct < 2
+                && history.len() > stall
+                && worst > self.params.projection_stall_ratio * history[history.len() - 1 - stall]
+            {
+                direct += 1;
+                let Some(moved) = self.direct_phase(bed, &mut lift) else {
+                    // Undone: the sweeps go on as if it had not been tried.
+                    continue;
+                };
+                largest = largest.max(moved);
+                history.clear();
+                cur.clear();
+                in_cur.iter_mut().for_each(|x| *x = false);
+                for k in 0..nc {
+                    if !in_next[k] {
+                        in_next[k] = true;
+                        next.push(k as u32);
+                    }
+                }
+            }
+        }
+        self.proj_cur = cur;
+        self.proj_next = next;
+        self.proj_listed = (in_cur, in_next);
+        Projected {
+            largest,
+            lift,
+            sweeps,
+            capped,
+            direct,
+        }
+    }
+
+    /// How far the projection may pull loaded contact `k` closed: the gap
+    /// this step opened (`pull`, computed when first needed) plus what the
+    /// projection's other corrections moved its two bodies by.
+    fn allowed(&mut self, k: usize) -> f64 {
+        let c = &self.contacts[k];
+        let a = c.a as usize;
+        if self.pull[k].is_nan() {
+            let dt = self.params.dt;
+            let curvature = match c.b {
+                Other::Body(j) => {
+                    let vt = (self.v[a] - self.v[j]).dot(c.t) * dt;
+                    vt * vt / (c.ra + c.rb)
+                }
+                Other::Floor => 0.0,
+            };
+            let opened = self.local_velocity(c)[0].max(0.0) * dt;
+            self.pull[k] = curvature + opened;
+        }
+        let mut by_others = self.moved[a] - self.own[k][0];
+        if let Other::Body(j) = c.b {
+            by_others += self.moved[j] - self.own[k][1];
+        }
+        self.pull[k] + by_others
+    }
+
+    /// The direct phase of the projection, where position Gauss–Seidel
+    /// stalls (a hyperstatic bed propagates its corrections like a Laplace
+    /// equation: hundreds of sweeps across tens of disks). It holds the
+    /// contacts the sweeps would correct now: *closed*, a loaded contact
+    /// with a gap within what it may be pulled (`allowed`) or an overlap;
+    /// *apart*, any other overlap. Their gaps `g(x)` are driven to zero by
+    /// Gauss–Newton steps on the penalised least-distance problem
+    /// `min ½ ΔxᵀWΔx + ½ κ |g + JΔx|²`, i.e. `(W + κJᵀJ) Δx = −κJᵀg`, which
+    /// is positive definite whether or not the held gaps can all be closed
+    /// at once (an over-determined, hyperstatic set: then it reaches their
+    /// least-squares values). `W` is the mass matrix, with the bodies at
+    /// rest (`still`, Newton solver) `CdParams::projection_still_weight`
+    /// times heavier, so that, as in the sweeps, the moving body takes the
+    /// correction; `κ` is `CdParams::projection_penalty` × the largest mass.
+    /// A contact held apart is let go where a step leaves it open, and an
+    /// overlap that appears is held apart (`g ≥ 0` as an active set). A
+    /// step that moves a body more than `CdParams::projection_trust` × the
+    /// worst held gap (a near-dependent set) is damped
+    /// (Levenberg–Marquardt: `W(1 + μ)`). Where the closed gaps cannot all
+    /// be closed, the overlaps alone are pushed out from the least-squares
+    /// point. The phase is undone where it leaves the worst held or
+    /// overlapping gap no smaller than it was (`None`: the sweeps go on as
+    /// if it had not been tried); else returns the largest move of a body
+    /// (m), and the sweeps go on over every contact.
+    fn direct_phase(&mut self, bed: &mut Bed, lift: &mut f64) -> Option<f64> {
+        let tol = self.params.projection_tolerance;
+        let nc = self.contacts.len();
+        let mut held = std::mem::take(&mut self.proj_held);
+        held.clear();
+        held.resize(nc, FREE);
+        let mut any = false;
+        for k in 0..nc {
+            let gap = self.geometry(bed, k).2;
+            let c = &self.contacts[k];
+            let loaded = c.r[0] > 0.0 && c.status != ContactStatus::Open;
+            if loaded && gap <= self.allowed(k) + tol {
+                held[k] = CLOSED;
+                any = true;
+            } else if gap < -tol {
+                held[k] = APART;
+                any = true;
+            }
+        }
+        if !any {
+            self.proj_held = held;
+            return None;
+        }
+        let start: Vec<DVec2> = bed.pos.clone();
+        let before = self.held_worst(bed, &held);
+        // The held gaps, then (where they cannot all be closed at once) the
+        // overlaps alone.
+        let mut ok = self.close_held(bed, &mut held, before);
+        if !ok {
+            for k in 0..nc {
+                held[k] = if self.geometry(bed, k).2 < -tol {
+                    APART
+                } else {
+                    FREE
+                };
+            }
+            let worst = self.held_worst(bed, &held);
+            ok = self.close_held(bed, &mut held, worst);
+        }
+        let after = self.held_worst(bed, &held);
+        self.proj_held = held;
+        if !ok && after >= before {
+            bed.pos.copy_from_slice(&start);
+            return None;
+        }
+        let mut largest = 0.0f64;
+        let g = self.params.gravity;
+        for i in bed.n_fixed..bed.len() {
+            let dx = bed.pos[i] - start[i];
+            if dx == DVec2::ZERO {
+                continue;
+            }
+            self.moved[i] += dx.length();
+            largest = largest.max(dx.length());
+            // m g Δy, as the sweeps count it.
+            *lift += g * dx.y / self.inv_m[i];
+        }
+        Some(largest)
+    }
+
+    /// Gauss–Newton steps on the held contacts' gaps (`worst` the worst
+    /// now) until every gap held closed and every overlap is within the
+    /// tolerance (true), for `projection_iterations` steps at most, or
+    /// until a step cannot be taken. A contact that overlaps is held apart
+    /// from then on, and let go again where a step leaves it open.
+    fn close_held(&mut self, bed: &mut Bed, held: &mut [u8], mut worst: f64) -> bool {
+        let tol = self.params.projection_tolerance;
+        for _ in 0..self.params.projection_iterations {
+            if worst <= tol {
+                return true;
+            }
+            if !self.gauss_newton(bed, held, worst) {
+                return false;
+            }
+            for k in 0..self.contacts.len() {
+                let gap = self.geometry(bed, k).2;
+                if held[k] == FREE && gap < -tol {
+                    held[k] = APART;
+                } else if held[k] == APART && gap > tol {
+                    held[k] = FREE;
+                }
+            }
+            let now = self.held_worst(bed, held);
+            worst = now;
+        }
+        worst <= tol
+    }
+
+    /// The worst gap of a contact held closed and the worst overlap of
+    /// any (m).
+    fn held_worst(&self, bed: &Bed, held: &[u8]) -> f64 {
+        (0..self.contacts.len())
+            .map(|k| {
+                let gap = self.geometry(bed, k).2;
+                if held[k] == CLOSED {
+                    gap.abs()
+                } else {
+                    (-gap).max(0.0)
+                }
+            })
+            .fold(0.0, f64::max)
+    }
+
+    /// Contact `k`'s other body (`a` itself for the floor), the vector from
+    /// it (in the image the contact was detected in) to `a`, and the gap.
+    fn geometry(&self, bed: &Bed, k: usize) -> (usize, DVec2, f64) {
+        let c = &self.contacts[k];
+        let a = c.a as usize;
+        let (jb, pb) = match c.b {
+            Other::Body(j) => {
+                let shift = ((c.key & 3) as f64 - 1.0) * bed.width;
+                (j, bed.pos[j] + DVec2::new(shift, 0.0))
+            }
+            Other::Floor => (a, DVec2::new(bed.pos[a].x, 0.0)),
+        };
+        let d = bed.pos[a] - pb;
+        (jb, d, d.length() - c.ra - c.rb)
+    }
+
+    /// One Gauss–Newton step of the direct phase on the held contacts,
+    /// damped until no body moves more than `projection_trust` × `worst`.
+    /// Returns whether a step was taken.
+    fn gauss_newton(&mut self, bed: &mut Bed, held: &[u8], worst: f64) -> bool {
+        let exact = self.params.solver == SolverKind::Newton;
+        let (penalty, still_weight) = (
+            self.params.projection_penalty,
+            self.params.projection_still_weight,
+        );
+        let trust = self.params.projection_trust * worst;
+        let rows: Vec<(usize, usize, DVec2, f64)> = (0..self.contacts.len())
+            .filter(|&k| held[k] != FREE)
+            .map(|k| {
+                let (jb, d, gap) = self.geometry(bed, k);
+                (self.contacts[k].a as usize, jb, d / d.length(), gap)
+            })
+            .collect();
+        let w = &mut self.proj_direct;
+        // The bodies that move: the movable bodies of held contacts.
+        w.local.clear();
+        w.local.resize(bed.len(), u32::MAX);
+        w.bodies.clear();
+        for &(a, jb, _, _) in &rows {
+            for body in [a, jb] {
+                if self.inv_m[body] > 0.0 && w.local[body] == u32::MAX {
+                    w.local[body] = w.bodies.len() as u32;
+                    w.bodies.push(body);
+                }
+            }
+        }
+        let nb = w.bodies.len();
+        if nb == 0 {
+            return false;
+        }
+        let mass = |i: usize| {
+            let m = 1.0 / self.inv_m[i];
+            if exact && self.still[i] {
+                m * still_weight
+            } else {
+                m
+            }
+        };
+        let kappa = penalty
+            * w.bodies
+                .iter()
+                .map(|&i| 1.0 / self.inv_m[i])
+                .fold(0.0, f64::max);
+        let mut pairs: Vec<(u32, u32)> = (0..nb as u32).map(|l| (l, l)).collect();
+        for &(a, jb, _, _) in &rows {
+            let (la, lb) = (w.local[a], w.local[jb]);
+            if jb != a && la != u32::MAX && lb != u32::MAX && la != lb {
+                pairs.push((la.max(lb), la.min(lb)));
+            }
+        }
+        if w.llt.analyse(nb, &mut pairs).is_err() {
+            return false;
+        }
+        let start: Vec<DVec2> = w.bodies.iter().map(|&i| bed.pos[i]).collect();
+        let mut mu = 0.0;
+        for _ in 0..PROJECTION_DAMPING_TRIES {
+            let llt = &mut w.llt;
+            llt.values.iter_mut().for_each(|x| *x = 0.0);
+            let mut rhs = vec![0.0; 3 * nb];
+            // The value index of entry (p, q) of block (k, l), k ≥ l.
+            let at = |llt: &BlockLlt, k: u32, l: u32, p: usize, q: usize| {
+                let b = llt.block(k, l).expect("in the pattern");
+                let p0 = if k == l { q } else { 0 };
+                llt.blocks[b].2[q] + (p - p0)
+            };
+            for (l, &i) in w.bodies.iter().enumerate() {
+                let m = mass(i) * (1.0 + mu);
+                let l = l as u32;
+                for q in 0..3 {
+                    let ix = at(llt, l, l, q, q);
+                    llt.values[ix] += m;
+                }
+            }
+            for &(a, jb, n, gap) in &rows {
+                let nn = [n.x, n.y];
+                let ends = [(a, 1.0), (jb, -1.0)];
+                for (e, &(i, si)) in ends.iter().enumerate() {
+                    if (e == 1 && jb == a) || w.local[i] == u32::MAX {
+                        continue;
+                    }
+                    let li = w.local[i];
+                    for p in 0..2 {
+                        rhs[3 * li as usize + p] -= kappa * si * nn[p] * gap;
+                        for q in 0..=p {
+                            let ix = at(llt, li, li, p, q);
+                            llt.values[ix] += kappa * nn[p] * nn[q];
+                        }
+                    }
+                    for &(j, sj) in &ends[e + 1..] {
+                        if jb == a || w.local[j] == u32::MAX || w.local[j] == li {
+                            continue;
+                        }
+                        let lj = w.local[j];
+                        let (hi, lo, shi, slo) = if li > lj {
+                            (li, lj, si, sj)
+                        } else {
+                            (lj, li, sj, si)
+                        };
+                        for p in 0..2 {
+                            for q in 0..2 {
+                                let ix = at(llt, hi, lo, p, q);
+                                llt.values[ix] += kappa * shi * slo * nn[p] * nn[q];
+                            }
+                        }
+                    }
+                }
+            }
+            if llt.factor().is_err() {
+                return false;
+            }
+            llt.solve_columns(&mut rhs, 1);
+            let largest = (0..nb)
+                .map(|l| DVec2::new(rhs[3 * l], rhs[3 * l + 1]).length())
+                .fold(0.0, f64::max);
+            if largest <= trust {
+                for (l, &i) in w.bodies.iter().enumerate() {
+                    bed.pos[i] = start[l] + DVec2::new(rhs[3 * l], rhs[3 * l + 1]);
+                }
+                return true;
+            }
+            mu = if mu == 0.0 { 1.0 } else { mu * 100.0 };
+        }
+        false
+    }
+}
+
+/// Damping tries (μ = 0, 1, 100, 1e4) before a step is given up.
+const PROJECTION_DAMPING_TRIES: usize = 4;
+
+/// A contact in a direct phase: not held, held closed (a loaded gap pulled
+/// to zero, an equation), held apart (an overlap pushed out to zero, let go
+/// where it opens).
+const FREE: u8 = 0;
+const CLOSED: u8 = 1;
+const APART: u8 = 2;
+
+/// The direct phase's workspace: the bodies it moves, a map from body to
+/// their index, and the factor of `W + κ JᵀJ`.
+#[derive(Default)]
+pub(super) struct Direct {
+    local: Vec<u32>,
+    bodies: Vec<usize>,
+    llt: BlockLlt,
+}
+
+/// What the gap projection did: its largest correction (m), the potential
+/// energy it added (J), its sweeps, whether it stopped at its sweep cap
+/// with a correction above its tolerance in the last sweep, and its direct
+/// phases.
+pub(super) struct Projected {
+    pub(super) largest: f64,
+    pub(super) lift: f64,
+    pub(super) sweeps: u32,
+    pub(super) capped: bool,
+    pub(super) direct: u32,
+}

@@ -1,0 +1,210 @@
+//! The gap projection after `x += dt·v` against hand-solved cases: overlaps
+//! pushed out to exact touching, with the position Gauss–Seidel sweeps alone
+//! and with the direct (Gauss–Newton) phase that takes over where they stall.
+//!
+//! Each case starts at rest with the disks overlapping: the step's solve
+//! leaves every velocity zero (the contacts hold them, `un* = 0` on an
+//! overlapping contact), so what moves the disks is the projection alone,
+//! and where every overlapping contact must end touching the end state is
+//! unique and known.
+
+mod common;
+
+use glam::DVec2;
+use granrec::bed::Bed;
+use granrec::cd::{Solver, SolverKind, StepStats};
+use granrec::scene::{Method, Scene, SubstrateKind};
+
+fn scene(width_d: f64) -> Scene {
+    let mut s = Scene::default();
+    s.method = Method::Cd;
+    s.theta_c_deg = 90.0;
+    s.substrate.kind = SubstrateKind::Floor;
+    s.box_.width_d = width_d;
+    s.cd.solver = SolverKind::Newton;
+    s
+}
+
+/// One step from rest, with the direct phase (`stall` sweeps, the default
+/// 10) or without it (`stall = 0`).
+fn step(s: &Scene, bed: &mut Bed, stall: u32) -> StepStats {
+    let mut solver = Solver::new(s, bed);
+    solver.params.projection_stall = stall;
+    solver.step(bed, &mut ())
+}
+
+/// The largest distance of a free disk from where it should end, in d
+/// (x periodic).
+fn off(s: &Scene, bed: &Bed, want: &[(f64, f64)]) -> f64 {
+    let d = s.diameter();
+    want.iter()
+        .enumerate()
+        .map(|(i, &(x, y))| {
+            let mut e = bed.pos[bed.n_fixed + i] - DVec2::new(x * d, y * d);
+            e.x -= (e.x / bed.width).round() * bed.width;
+            e.length() / d
+        })
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn a_column_of_overlapping_disks_is_pushed_up_to_touching() {
+    // Five disks stacked on the floor, each 1e-3 d into the next and the
+    // lowest 1e-3 d into the floor: they must end at heights 0.5, 1.5, …
+    // 4.5 d exactly, whichever way the projection gets there.
+    let s = scene(16.0);
+    let start: Vec<(f64, f64)> = (0..5)
+        .map(|i| (8.0, 0.5 - 1e-3 + i as f64 * (1.0 - 1e-3)))
+        .collect();
+    let want: Vec<(f64, f64)> = (0..5).map(|i| (8.0, 0.5 + i as f64)).collect();
+    for stall in [0, 10] {
+        let mut bed = common::bed_with(&s, &[], &start);
+        let st = step(&s, &mut bed, stall);
+        assert!(
+            st.converged && !st.projection_capped,
+            "stall {stall}: {st:?}"
+        );
+        let e = off(&s, &bed, &want);
+        assert!(e <= 1e-8, "stall {stall}: {e:e} d from the touching column");
+    }
+}
+
+#[test]
+fn a_disk_pressed_into_a_pocket_ends_at_its_apex() {
+    // Two fixed disks side by side on the floor and a free disk pressed
+    // into the pocket between them, into both, centred or not: the only
+    // position touching both is the apex (10.5, 0.5 + √3/2) d.
+    let s = scene(16.0);
+    let fixed = [(10.0, 0.5), (11.0, 0.5)];
+    let h = 3f64.sqrt() / 2.0;
+    let want = [(10.5, 0.5 + h)];
+    for start in [(10.5, 0.5 + h - 0.01), (10.51, 0.5 + h - 0.02)] {
+        for stall in [0, 10] {
+            let mut bed = common::bed_with(&s, &fixed, &[start]);
+            let st = step(&s, &mut bed, stall);
+            assert!(
+                st.converged && !st.projection_capped,
+                "{start:?}, stall {stall}: {st:?}"
+            );
+            let e = off(&s, &bed, &want);
+            assert!(e <= 1e-8, "{start:?}, stall {stall}: {e:e} d from the apex");
+        }
+    }
+}
+
+#[test]
+fn an_overlapping_triangle_is_pushed_apart_about_its_centroid() {
+    // Three disks in free fall, each 1e-2 d into the other two: they fall
+    // together (no relative velocity, nothing to solve, no contact loaded),
+    // and the projection must leave no overlap, with the centroid where the
+    // fall took it (each correction moves two equal masses by equal and
+    // opposite amounts). An unloaded contact is not pulled: the sweeps may
+    // leave a pair apart that a later correction moved off (the triangle
+    // is not unique), the direct phase holds all three at zero.
+    let s = scene(16.0);
+    let side = 1.0 - 1e-2;
+    let h = side * 3f64.sqrt() / 2.0;
+    let start = [(8.0, 5.0), (8.0 + side, 5.0), (8.0 + side / 2.0, 5.0 + h)];
+    let d = s.diameter();
+    for stall in [0, 10] {
+        let mut bed = common::bed_with(&s, &[], &start);
+        let st = step(&s, &mut bed, stall);
+        assert!(
+            st.converged && !st.projection_capped,
+            "stall {stall}: {st:?}"
+        );
+        let fall = s.cd.gravity * s.cd.dt * s.cd.dt;
+        let want = DVec2::new(8.0 + side / 2.0, 5.0 + h / 3.0) * d - DVec2::new(0.0, fall);
+        let centroid = (bed.pos[0] + bed.pos[1] + bed.pos[2]) / 3.0;
+        assert!(
+            (centroid - want).length() <= 1e-12 * d,
+            "stall {stall}: centroid moved {:e} d",
+            (centroid - want).length() / d
+        );
+        for (i, j) in [(0, 1), (1, 2), (2, 0)] {
+            let gap = (bed.pos[i] - bed.pos[j]).length() / d - 1.0;
+            assert!(gap >= -1e-8, "stall {stall}: overlap {i}-{j} {gap:e} d");
+            if st.projection_direct > 0 {
+                assert!(gap.abs() <= 1e-8, "stall {stall}: gap {i}-{j} {gap:e} d");
+            }
+        }
+    }
+}
+
+#[test]
+fn a_squeezed_lattice_is_restored_and_the_direct_phase_ends_the_sweeps() {
+    // Ten layers of a triangular lattice on a fixed row (periodic, 8 d
+    // wide), squeezed vertically by 1e-3, so that every contact between
+    // layers overlaps by 7.5e-4 d: every one must end touching, which
+    // leaves the unsqueezed lattice. Position Gauss–Seidel spreads the
+    // corrections through the layers like a diffusion, many sweeps; the
+    // direct phase closes them in a few Gauss–Newton steps.
+    let s = scene(8.0);
+    let h = 3f64.sqrt() / 2.0;
+    let fixed: Vec<(f64, f64)> = (0..8).map(|i| (i as f64 + 0.5, 0.5)).collect();
+    let site = |k: usize, i: usize, squeeze: f64| {
+        let shift = if k % 2 == 1 { 0.5 } else { 0.0 };
+        (i as f64 + 0.5 + shift, 0.5 + k as f64 * h * (1.0 - squeeze))
+    };
+    let start: Vec<(f64, f64)> = (1..=10)
+        .flat_map(|k| (0..8).map(move |i| (k, i)))
+        .map(|(k, i)| site(k, i, 1e-3))
+        .collect();
+    let want: Vec<(f64, f64)> = (1..=10)
+        .flat_map(|k| (0..8).map(move |i| (k, i)))
+        .map(|(k, i)| site(k, i, 0.0))
+        .collect();
+    let mut sweeps = [0u32; 2];
+    for (n, stall) in [0, 10].into_iter().enumerate() {
+        let mut bed = common::bed_with(&s, &fixed, &start);
+        let st = step(&s, &mut bed, stall);
+        assert!(
+            st.converged && !st.projection_capped,
+            "stall {stall}: {st:?}"
+        );
+        assert_eq!(st.projection_direct > 0, stall > 0, "stall {stall}: {st:?}");
+        // The sweeps stop once a sweep's corrections are all within the
+        // tolerance (1e-9 d), which leaves the heights of ten layers off by
+        // up to about 10 × 1e-9 d / cos 30° (1.2e-8 d measured); the
+        // Gauss–Newton steps converge to the lattice (1.4e-10 d measured).
+        let bound = if stall == 0 { 2e-8 } else { 1e-9 };
+        let e = off(&s, &bed, &want);
+        assert!(e <= bound, "stall {stall}: {e:e} d from the lattice");
+        sweeps[n] = st.projection_sweeps;
+    }
+    // 856 and 12 sweeps when this was written.
+    assert!(
+        sweeps[1] * 20 < sweeps[0],
+        "sweeps without / with the direct phase: {sweeps:?}"
+    );
+}
+
+#[test]
+fn the_direct_phase_is_the_newton_solvers_and_a_scene_can_turn_it_off() {
+    // The squeezed lattice above, one step: Gauss–Seidel (the paper's
+    // method) keeps the sweeps alone, and so does the Newton solver with
+    // `cd.projection_direct = false`; by default the Newton solver's
+    // projection takes a direct phase there.
+    let s0 = scene(8.0);
+    let h = 3f64.sqrt() / 2.0;
+    let fixed: Vec<(f64, f64)> = (0..8).map(|i| (i as f64 + 0.5, 0.5)).collect();
+    let start: Vec<(f64, f64)> = (1..=10)
+        .flat_map(|k| (0..8).map(move |i| (k, i)))
+        .map(|(k, i)| {
+            let shift = if k % 2 == 1 { 0.5 } else { 0.0 };
+            (i as f64 + 0.5 + shift, 0.5 + k as f64 * h * (1.0 - 1e-3))
+        })
+        .collect();
+    let direct_phases = |s: &Scene| {
+        let mut bed = common::bed_with(s, &fixed, &start);
+        let mut solver = Solver::new(s, &bed);
+        solver.step(&mut bed, &mut ()).projection_direct
+    };
+    assert!(direct_phases(&s0) > 0);
+    let mut off = s0.clone();
+    off.cd.projection_direct = false;
+    assert_eq!(direct_phases(&off), 0);
+    let mut gs = s0.clone();
+    gs.cd.solver = SolverKind::Nlgs;
+    assert_eq!(direct_phases(&gs), 0);
+}
