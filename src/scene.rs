@@ -174,13 +174,17 @@ pub struct CdSpec {
     pub split: bool,
     /// Newton: where the gap projection's position Gauss–Seidel stalls, a
     /// direct (Gauss–Newton) phase on the gaps it is closing
-    /// (docs/physics.md, "Gap projection"). `false`: the sweeps alone, as
-    /// Gauss–Seidel has them.
-    #[serde(skip_serializing_if = "is_true")]
+    /// (docs/physics.md, "The projection's direct phase"). Off by default
+    /// (the sweeps alone, as Gauss–Seidel has them); on, it removes most
+    /// unconverged steps at small critical angles.
+    #[serde(skip_serializing_if = "is_false")]
     pub projection_direct: bool,
 }
 fn is_true(b: &bool) -> bool {
     *b
+}
+fn is_false(b: &bool) -> bool {
+    !*b
 }
 
 const DEFAULT_LAW_TOLERANCE: f64 = 1e-7;
@@ -274,7 +278,7 @@ impl Default for CdSpec {
             regularization: DEFAULT_REGULARIZATION,
             newton_max_iterations: DEFAULT_NEWTON_MAX_ITERATIONS,
             split: true,
-            projection_direct: true,
+            projection_direct: false,
         }
     }
 }

@@ -169,6 +169,10 @@ fn a_squeezed_lattice_is_restored_and_the_direct_phase_ends_the_sweeps() {
         // Gauss–Newton steps converge to the lattice (1.4e-10 d measured).
         let bound = if stall == 0 { 2e-8 } else { 1e-9 };
         let e = off(&s, &bed, &want);
+        eprintln!(
+            "squeezed lattice, projection_stall {stall}: {} sweeps, {} direct phases, {e:.1e} d from the lattice",
+            st.projection_sweeps, st.projection_direct
+        );
         assert!(e <= bound, "stall {stall}: {e:e} d from the lattice");
         sweeps[n] = st.projection_sweeps;
     }
@@ -180,11 +184,11 @@ fn a_squeezed_lattice_is_restored_and_the_direct_phase_ends_the_sweeps() {
 }
 
 #[test]
-fn the_direct_phase_is_the_newton_solvers_and_a_scene_can_turn_it_off() {
-    // The squeezed lattice above, one step: Gauss–Seidel (the paper's
-    // method) keeps the sweeps alone, and so does the Newton solver with
-    // `cd.projection_direct = false`; by default the Newton solver's
-    // projection takes a direct phase there.
+fn the_direct_phase_is_a_newton_scene_choice() {
+    // The squeezed lattice above, one step: by default the projection
+    // sweeps alone; with `cd.projection_direct = true` the Newton solver's
+    // projection takes a direct phase there; Gauss–Seidel (the paper's
+    // method) keeps the sweeps alone either way.
     let s0 = scene(8.0);
     let h = 3f64.sqrt() / 2.0;
     let fixed: Vec<(f64, f64)> = (0..8).map(|i| (i as f64 + 0.5, 0.5)).collect();
@@ -200,11 +204,11 @@ fn the_direct_phase_is_the_newton_solvers_and_a_scene_can_turn_it_off() {
         let mut solver = Solver::new(s, &bed);
         solver.step(&mut bed, &mut ()).projection_direct
     };
-    assert!(direct_phases(&s0) > 0);
-    let mut off = s0.clone();
-    off.cd.projection_direct = false;
-    assert_eq!(direct_phases(&off), 0);
-    let mut gs = s0.clone();
+    assert_eq!(direct_phases(&s0), 0);
+    let mut on = s0.clone();
+    on.cd.projection_direct = true;
+    assert!(direct_phases(&on) > 0);
+    let mut gs = on.clone();
     gs.cd.solver = SolverKind::Nlgs;
     assert_eq!(direct_phases(&gs), 0);
 }

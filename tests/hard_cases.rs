@@ -210,10 +210,12 @@ fn ca_lattice_growth_at_zero_angle_stays_on_sites_over_six_hundred_layers() {
 fn cd_lattice(
     count: i64,
     solver: SolverKind,
+    direct: bool,
 ) -> (f64, f64, Guard, Scene, granrec::deposition::RunOutput) {
     let mut s = cd_scene(0.0, SubstrateKind::Row, 8.0);
     s.disks.count = count;
     s.cd.solver = solver;
+    s.cd.projection_direct = direct;
     let mut g = Guard::new(&s);
     let out = run(&s, &mut g).unwrap();
     let (dev, layers) = lattice_deviation(&out.bed, s.diameter());
@@ -221,10 +223,10 @@ fn cd_lattice(
 }
 
 /// What the CD growth at θc = 0 must keep, at any size.
-fn assert_cd_zero_angle_growth(count: i64, solver: SolverKind) {
-    let (dev, layers, g, s, out) = cd_lattice(count, solver);
+fn assert_cd_zero_angle_growth(count: i64, solver: SolverKind, direct: bool) {
+    let (dev, layers, g, s, out) = cd_lattice(count, solver, direct);
     eprintln!(
-        "CD ({solver:?}) θc = 0, {count} disks: steps {}, at the cap {}, overlap {:.2e} d, energy rise {:.2e} / {:.2e} (capped) m g d, ρ {:?}, largest lattice deviation {dev:.2e} d, on sites {:.3}",
+        "CD ({solver:?}, direct projection {direct}) θc = 0, {count} disks: steps {}, at the cap {}, overlap {:.2e} d, energy rise {:.2e} / {:.2e} (capped) m g d, ρ {:?}, largest lattice deviation {dev:.2e} d, on sites {:.3}",
         g.steps,
         g.unconverged,
         g.worst_overlap / g.d,
@@ -251,6 +253,14 @@ fn assert_cd_zero_angle_growth(count: i64, solver: SolverKind) {
         g.unconverged,
         g.steps
     );
+    // The direct phase closes the projection's gaps that over-determined
+    // the next steps: measured 2 of 5066 unconverged (26 of 5164 without).
+    assert!(
+        !direct || g.unconverged * 500 < g.steps,
+        "{} of {} steps unconverged with the direct projection",
+        g.unconverged,
+        g.steps
+    );
     assert!(layers as i64 >= count / 8 - 8, "only {layers} layers");
     let cd = out.cd.unwrap();
     assert!(cd.settled);
@@ -273,10 +283,9 @@ fn assert_cd_zero_angle_growth(count: i64, solver: SolverKind) {
         .collect();
     assert_eq!(first.len(), 8, "first layer {first:?}");
     // Gauss–Seidel seats every disk of the first layer in its pocket. The
-    // exact solver may jam some on a seated neighbour first, as the layers
-    // above jam (measured: 2 of 8, 2.8e-3 d above the pocket, before its gap
-    // projection had a direct phase; none since): each such disk must
-    // touch a first-layer neighbour and stay within 1e-2 d.
+    // exact solver jams some on a seated neighbour first, as the layers
+    // above jam (measured: 2 of 8, 2.8e-3 d above the pocket): each such
+    // disk must touch a first-layer neighbour and stay within 1e-2 d.
     let d = s.diameter();
     let layer: Vec<DVec2> = out.bed.pos[out.bed.n_fixed..]
         .iter()
@@ -288,6 +297,12 @@ fn assert_cd_zero_angle_growth(count: i64, solver: SolverKind) {
         if (y - 0.5 - H).abs() < 1e-4 {
             continue;
         }
+        // With the projection's direct phase the jams above came from the
+        // gaps its sweeps left: every first-layer disk is seated.
+        assert!(
+            !direct,
+            "first layer at y = {y} d with the direct projection"
+        );
         assert!(
             solver == SolverKind::Newton && y > 0.5 + H && y < 0.5 + H + 1e-2,
             "first layer at y = {y} d"
@@ -317,7 +332,7 @@ fn cd_at_zero_angle_grows_stably_and_jams_off_the_lattice() {
     // bounds with a margin over those (docs/physics.md, "Hard cases"). (Up
     // to issue #11, while touching contacts had the target −g/dt, ~10 % of
     // the steps reached the cap and overlaps reached 2e-2 d.)
-    assert_cd_zero_angle_growth(200, SolverKind::Nlgs);
+    assert_cd_zero_angle_growth(200, SolverKind::Nlgs, false);
 }
 
 #[test]
@@ -325,19 +340,26 @@ fn cd_at_zero_angle_grows_stably_with_the_newton_solver() {
     // The same case and bounds with the Newton step solver: every step it
     // solves meets the laws to 1e-7 g·dt, the others fall back to
     // Gauss–Seidel (counted as unconverged when inexact).
-    assert_cd_zero_angle_growth(200, SolverKind::Newton);
+    assert_cd_zero_angle_growth(200, SolverKind::Newton, false);
+}
+
+#[test]
+fn cd_at_zero_angle_grows_stably_with_the_newton_solver_and_the_direct_projection() {
+    // The same case with `cd.projection_direct = true`: the same bounds, at
+    // most one step in 500 unconverged, and no first-layer disk jammed.
+    assert_cd_zero_angle_growth(200, SolverKind::Newton, true);
 }
 
 #[test]
 #[ignore = "heavy: 1600 disks of CD, more than 25 minutes; see docs/physics.md"]
 fn cd_at_zero_angle_grows_stably_over_two_hundred_layers() {
-    assert_cd_zero_angle_growth(1600, SolverKind::Nlgs);
+    assert_cd_zero_angle_growth(1600, SolverKind::Nlgs, false);
 }
 
 #[test]
 #[ignore = "heavy: 1600 disks of CD with the Newton solver, about 13 CPU-minutes; see docs/physics.md"]
 fn cd_at_zero_angle_grows_stably_over_two_hundred_layers_with_the_newton_solver() {
-    assert_cd_zero_angle_growth(1600, SolverKind::Newton);
+    assert_cd_zero_angle_growth(1600, SolverKind::Newton, false);
 }
 
 #[test]

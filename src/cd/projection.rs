@@ -365,8 +365,7 @@ impl Solver {
                     held[k] = FREE;
                 }
             }
-            let now = self.held_worst(bed, held);
-            worst = now;
+            worst = self.held_worst(bed, held);
         }
         worst <= tol
     }
