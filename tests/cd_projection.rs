@@ -25,12 +25,20 @@ fn scene(width_d: f64) -> Scene {
     s
 }
 
-/// One step from rest, with the direct phase (`stall` sweeps, the default
-/// 10) or without it (`stall = 0`).
-fn step(s: &Scene, bed: &mut Bed, stall: u32) -> StepStats {
-    let mut solver = Solver::new(s, bed);
+/// A bed of `fixed` and `free` disks (centres in d) after one step from
+/// rest, with the direct phase (after `stall` stalled sweeps, 10 when on)
+/// or without it (`stall = 0`). The step must solve its laws and the
+/// projection must end within its tolerance.
+fn stepped(s: &Scene, fixed: &[(f64, f64)], free: &[(f64, f64)], stall: u32) -> (Bed, StepStats) {
+    let mut bed = common::bed_with(s, fixed, free);
+    let mut solver = Solver::new(s, &bed);
     solver.params.projection_stall = stall;
-    solver.step(bed, &mut ())
+    let st = solver.step(&mut bed, &mut ());
+    assert!(
+        st.converged && !st.projection_capped,
+        "stall {stall}: {st:?}"
+    );
+    (bed, st)
 }
 
 /// The largest distance of a free disk from where it should end, in d
@@ -58,12 +66,7 @@ fn a_column_of_overlapping_disks_is_pushed_up_to_touching() {
         .collect();
     let want: Vec<(f64, f64)> = (0..5).map(|i| (8.0, 0.5 + i as f64)).collect();
     for stall in [0, 10] {
-        let mut bed = common::bed_with(&s, &[], &start);
-        let st = step(&s, &mut bed, stall);
-        assert!(
-            st.converged && !st.projection_capped,
-            "stall {stall}: {st:?}"
-        );
+        let (bed, _) = stepped(&s, &[], &start, stall);
         let e = off(&s, &bed, &want);
         assert!(e <= 1e-8, "stall {stall}: {e:e} d from the touching column");
     }
@@ -80,12 +83,7 @@ fn a_disk_pressed_into_a_pocket_ends_at_its_apex() {
     let want = [(10.5, 0.5 + h)];
     for start in [(10.5, 0.5 + h - 0.01), (10.51, 0.5 + h - 0.02)] {
         for stall in [0, 10] {
-            let mut bed = common::bed_with(&s, &fixed, &[start]);
-            let st = step(&s, &mut bed, stall);
-            assert!(
-                st.converged && !st.projection_capped,
-                "{start:?}, stall {stall}: {st:?}"
-            );
+            let (bed, _) = stepped(&s, &fixed, &[start], stall);
             let e = off(&s, &bed, &want);
             assert!(e <= 1e-8, "{start:?}, stall {stall}: {e:e} d from the apex");
         }
@@ -107,12 +105,7 @@ fn an_overlapping_triangle_is_pushed_apart_about_its_centroid() {
     let start = [(8.0, 5.0), (8.0 + side, 5.0), (8.0 + side / 2.0, 5.0 + h)];
     let d = s.diameter();
     for stall in [0, 10] {
-        let mut bed = common::bed_with(&s, &[], &start);
-        let st = step(&s, &mut bed, stall);
-        assert!(
-            st.converged && !st.projection_capped,
-            "stall {stall}: {st:?}"
-        );
+        let (bed, st) = stepped(&s, &[], &start, stall);
         let fall = s.cd.gravity * s.cd.dt * s.cd.dt;
         let want = DVec2::new(8.0 + side / 2.0, 5.0 + h / 3.0) * d - DVec2::new(0.0, fall);
         let centroid = (bed.pos[0] + bed.pos[1] + bed.pos[2]) / 3.0;
@@ -156,12 +149,7 @@ fn a_squeezed_lattice_is_restored_and_the_direct_phase_ends_the_sweeps() {
         .collect();
     let mut sweeps = [0u32; 2];
     for (n, stall) in [0, 10].into_iter().enumerate() {
-        let mut bed = common::bed_with(&s, &fixed, &start);
-        let st = step(&s, &mut bed, stall);
-        assert!(
-            st.converged && !st.projection_capped,
-            "stall {stall}: {st:?}"
-        );
+        let (bed, st) = stepped(&s, &fixed, &start, stall);
         assert_eq!(st.projection_direct > 0, stall > 0, "stall {stall}: {st:?}");
         // The sweeps stop once a sweep's corrections are all within the
         // tolerance (1e-9 d), which leaves the heights of ten layers off by
