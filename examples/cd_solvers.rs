@@ -29,7 +29,7 @@ struct Group {
     whole: bool,
 }
 
-const HEADER: [&str; 24] = [
+const HEADER: [&str; 32] = [
     "particles",
     "width_d",
     "theta_c",
@@ -54,6 +54,14 @@ const HEADER: [&str; 24] = [
     "bed_factorizations",
     "projection_capped_steps",
     "projection_direct_phases",
+    "cpu_setup_s",
+    "cpu_gauss_seidel_s",
+    "cpu_split_moving_s",
+    "cpu_split_bed_s",
+    "cpu_split_other_s",
+    "cpu_whole_step_s",
+    "cpu_projection_s",
+    "cpu_other_s",
 ];
 
 fn main() -> Result<()> {
@@ -109,7 +117,14 @@ fn main() -> Result<()> {
     if std::path::Path::new(&csv_path).exists() {
         let mut r = csv::Reader::from_path(&csv_path).with_context(|| csv_path.clone())?;
         for rec in r.records() {
-            rows.push(rec?.iter().map(str::to_string).collect());
+            let rec = rec.with_context(|| csv_path.clone())?;
+            anyhow::ensure!(
+                rec.len() == HEADER.len(),
+                "{csv_path}: a row of {} columns, not {}: written by another version of this benchmark; move it away and run again",
+                rec.len(),
+                HEADER.len()
+            );
+            rows.push(rec.iter().map(str::to_string).collect());
         }
     }
     let done = |rows: &[Vec<String>], key: &[String]| rows.iter().any(|r| r[..5] == key[..5]);
@@ -189,6 +204,7 @@ fn main() -> Result<()> {
                     c.projection_capped_steps.to_string(),
                     c.projection_direct_phases.to_string(),
                 ]);
+                row.extend(c.stage_cpu_s.named().iter().map(|(_, t)| format!("{t:.6}")));
                 csv.write_record(&row)?;
                 csv.flush()?;
                 eprintln!(
@@ -209,6 +225,9 @@ fn markdown(rows: &[Vec<String>], scaling: bool) -> Result<String> {
         "| disks | width (d) | θc | seed | solver | CPU (s) | steps | quiescent | split | split failed | Newton it./step | factorizations/step | bed factorizations/step | corrected solves/step | GS fallbacks | wait-cap hits | unconverged | projection at its cap | projection direct phases | max law residual (g·dt) | force imbalance (m g) | overlap (d) | ρ | ρ CA |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     let mut per_step = String::new();
+    let mut stages = String::from(
+        "\nWhere the CPU time goes: each stage's share of the run's thread CPU time (`CdStats::stage_cpu_s`; the split's columns include its attempts that failed, \"whole step\" is the whole-step Newton solve of the steps the split handed back, or of every solved step without the split, and its Gauss–Seidel fallback).\n\n| disks | width (d) | θc | seed | solver | CPU (s) | setup and quiescence | Gauss–Seidel | split: moving part | split: bed | split: other | whole step | projection | other | outside the steps |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+    );
     for r in rows {
         let num = |i: usize| -> Result<f64> {
             r[i].parse::<f64>()
@@ -245,6 +264,18 @@ fn markdown(rows: &[Vec<String>], scaling: bool) -> Result<String> {
             num(17)?,
             num(18)?,
         )?;
+        let cpu = num(5)?.max(1e-12);
+        let mut line = format!(
+            "| {} | {} | {} | {} | {} | {:.2} |",
+            r[0], r[1], r[2], r[3], r[4], cpu
+        );
+        let mut inside = 0.0;
+        for i in 24..32 {
+            inside += num(i)?;
+            write!(line, " {:.0} % |", 100.0 * num(i)? / cpu)?;
+        }
+        write!(line, " {:.0} % |", 100.0 * (cpu - inside) / cpu)?;
+        writeln!(stages, "{line}")?;
         writeln!(
             per_step,
             "| {} | {} | {:.3} |",
@@ -253,6 +284,7 @@ fn markdown(rows: &[Vec<String>], scaling: bool) -> Result<String> {
             1e3 * num(5)? / steps.max(1.0)
         )?;
     }
+    md.push_str(&stages);
     if scaling {
         md.push_str("\nCPU per time step (ms), all steps counted:\n\n| disks | solver | CPU per step (ms) |\n|---|---|---|\n");
         md.push_str(&per_step);

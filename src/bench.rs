@@ -82,25 +82,11 @@ impl Size {
     };
 }
 
-/// CPU seconds of the calling thread so far.
-fn thread_seconds() -> f64 {
-    let mut ts = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: clock_gettime writes one timespec through a valid pointer.
-    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
-    if rc != 0 {
-        return f64::NAN;
-    }
-    ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
-}
-
 /// Runs `f` and returns its result with the thread CPU time it took.
 pub fn timed<T>(f: impl FnOnce() -> T) -> (T, f64) {
-    let t0 = thread_seconds();
+    let t0 = crate::clock::thread_seconds();
     let out = f();
-    (out, thread_seconds() - t0)
+    (out, crate::clock::thread_seconds() - t0)
 }
 
 fn median(mut v: Vec<f64>) -> f64 {

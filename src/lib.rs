@@ -15,6 +15,7 @@ pub mod bench;
 pub mod ca;
 pub mod cd;
 pub mod cli;
+pub mod clock;
 #[cfg(feature = "rerun")]
 pub mod compare;
 pub mod deposition;

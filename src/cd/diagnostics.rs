@@ -7,6 +7,65 @@ use crate::bed::{Bed, Other};
 use crate::observer::CdContactView;
 use glam::DVec2;
 use serde::{Deserialize, Serialize};
+/// Thread CPU time of a step's stages, or of a run's (s): where a solver
+/// spends its time (the solvers benchmark's shares). Not part of a run's
+/// results (it differs between two runs of the same scene).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StageTimes {
+    /// Detection, free velocities, warm start, targets and frictions, and
+    /// the quiescence check.
+    pub setup: f64,
+    /// Gauss–Seidel's solve (`nlgs`).
+    pub gauss_seidel: f64,
+    /// The split at the bed at rest (`split.rs`), the attempts that failed
+    /// included: the moving part's solves, the bed's correction (its
+    /// factorizations and conjugate gradients), and the rest (finding the
+    /// held bed, the acceptance pass).
+    pub split_moving: f64,
+    pub split_bed: f64,
+    pub split_other: f64,
+    /// The whole-step Newton solve (of the steps the split handed back, or
+    /// of every solved step without the split) and, where it fails, the
+    /// Gauss–Seidel fallback.
+    pub whole_step: f64,
+    /// `x += dt·v` and the gap projection.
+    pub projection: f64,
+    /// The rest of a step (kinetic energy, the observer's views).
+    pub other: f64,
+}
+
+impl StageTimes {
+    /// The stages, in the order of the fields, with their names.
+    pub fn named(&self) -> [(&'static str, f64); 8] {
+        [
+            ("setup", self.setup),
+            ("gauss_seidel", self.gauss_seidel),
+            ("split_moving", self.split_moving),
+            ("split_bed", self.split_bed),
+            ("split_other", self.split_other),
+            ("whole_step", self.whole_step),
+            ("projection", self.projection),
+            ("other", self.other),
+        ]
+    }
+
+    /// The sum of the stages.
+    pub fn total(&self) -> f64 {
+        self.named().iter().map(|x| x.1).sum()
+    }
+
+    fn add(&mut self, o: &StageTimes) {
+        self.setup += o.setup;
+        self.gauss_seidel += o.gauss_seidel;
+        self.split_moving += o.split_moving;
+        self.split_bed += o.split_bed;
+        self.split_other += o.split_other;
+        self.whole_step += o.whole_step;
+        self.projection += o.projection;
+        self.other += o.other;
+    }
+}
+
 /// Per-step solver report.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct StepStats {
@@ -47,6 +106,8 @@ pub struct StepStats {
     pub projection_capped: bool,
     /// Direct phases of the gap projection (`projection.rs`).
     pub projection_direct: u32,
+    /// Thread CPU time of the step's stages.
+    pub stage: StageTimes,
 }
 
 /// Run-level statistics of contact dynamics.
@@ -121,6 +182,10 @@ pub struct CdStats {
     /// Releases made because the bed was not at rest after `max_wait_s`.
     #[serde(default)]
     pub wait_cap_hits: u64,
+    /// Thread CPU time of the run's stages (not written to the results:
+    /// it differs between two runs of the same scene).
+    #[serde(skip)]
+    pub stage_cpu_s: StageTimes,
 }
 
 impl CdStats {
@@ -153,6 +218,7 @@ impl CdStats {
         self.projection_sweeps += s.projection_sweeps as u64;
         self.projection_capped_steps += s.projection_capped as u64;
         self.projection_direct_phases += s.projection_direct as u64;
+        self.stage_cpu_s.add(&s.stage);
     }
 
     /// Records the end state of `bed` as left by `solver`.

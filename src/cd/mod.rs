@@ -48,7 +48,7 @@ mod split;
 mod step;
 
 pub use deposit::{REST_STEPS, at_rest, deposit, relax, settle, settle_until};
-pub use diagnostics::{CdStats, StepStats};
+pub use diagnostics::{CdStats, StageTimes, StepStats};
 pub use newton::{NewtonIteration, NewtonReport};
 
 use contact::{Contact, local_velocity, push_impulse};

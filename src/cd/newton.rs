@@ -59,6 +59,7 @@ use super::block_llt::BlockLlt;
 
 use super::{Contact, Snapshot, Solver, StepStats, law::Law};
 use crate::bed::Other;
+use crate::clock::thread_seconds;
 use crate::observer::ContactStatus;
 use crate::observer::Observer;
 
@@ -200,16 +201,35 @@ impl Solver {
         obs: &mut O,
         out: &mut StepStats,
     ) -> (u32, f64, bool) {
-        let step = self.step_index + 1;
         let mut warm = Snapshot::default();
         warm.take(0.0, &self.v, &self.omega, &self.contacts);
+        let t0 = thread_seconds();
         if self.params.split {
-            if self.split_solve(radius, obs, out, &warm, false) {
+            let solved = self.split_solve(radius, obs, out, &warm, false);
+            let st = &mut out.stage;
+            st.split_other += (thread_seconds() - t0) - st.split_moving - st.split_bed;
+            if solved {
                 return (0, 0.0, true);
             }
             out.split_failed = true;
             warm.restore(&mut self.v, &mut self.omega, &mut self.contacts);
         }
+        let t1 = thread_seconds();
+        let solved = self.newton_whole(radius, obs, out, &warm);
+        out.stage.whole_step += thread_seconds() - t1;
+        solved
+    }
+
+    /// The whole-step solve of [`Solver::newton_step`]: Newton, its
+    /// Gauss–Seidel rounds, then the fallback.
+    fn newton_whole<O: Observer>(
+        &mut self,
+        radius: &[f64],
+        obs: &mut O,
+        out: &mut StepStats,
+        warm: &Snapshot,
+    ) -> (u32, f64, bool) {
+        let step = self.step_index + 1;
         let mut converged = false;
         for round in 0..=self.params.newton_gs_rounds {
             if round > 0 {
@@ -245,7 +265,7 @@ impl Solver {
             // The split's moving part: the whole step is solved instead.
             (0, 0.0, false)
         } else {
-            self.gs_fallback(radius, obs, out, &warm)
+            self.gs_fallback(radius, obs, out, warm)
         }
     }
 

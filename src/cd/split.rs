@@ -46,6 +46,7 @@ use super::contact::Contact;
 use super::law::Delassus;
 use super::{Snapshot, Solver, StepStats};
 use crate::bed::Other;
+use crate::clock::thread_seconds;
 use crate::observer::Observer;
 use bed::BedFactor;
 
@@ -169,6 +170,7 @@ impl Solver {
             // solve before has the same moving part (the attempts before it
             // ran as they did): Gauss–Seidel at once, not the same Newton
             // iterations again.
+            let t0 = thread_seconds();
             let (sweeps, _, _) = if sp.fallback && sp.newton_failed_at == Some(attempt) {
                 let mut warm = Snapshot::default();
                 warm.take(0.0, &child.v, &child.omega, &child.contacts);
@@ -176,6 +178,9 @@ impl Solver {
             } else {
                 child.newton_step(radius, obs, &mut cs)
             };
+            if !sp.fallback {
+                out.stage.split_moving += thread_seconds() - t0;
+            }
             out.newton_iterations += cs.newton_iterations;
             out.factorizations += cs.factorizations;
             out.factor_solves += cs.factor_solves;
@@ -194,7 +199,12 @@ impl Solver {
         }
         // The velocities of these impulses; the bed's are its imbalance.
         self.recompute_velocities();
-        self.correct_bed(sp, radius, tol, out)?;
+        let t1 = thread_seconds();
+        let corrected = self.correct_bed(sp, radius, tol, out);
+        if !sp.fallback {
+            out.stage.split_bed += thread_seconds() - t1;
+        }
+        corrected?;
 
         // The whole step's laws: where one fails, its held bodies join the
         // moving part.

@@ -5,11 +5,13 @@ use super::diagnostics::StepStats;
 use super::projection::Projected;
 use super::{Solver, SolverKind};
 use crate::bed::Bed;
+use crate::clock::thread_seconds;
 use crate::observer::{CdStepView, Observer};
 use glam::DVec2;
 impl Solver {
     /// Advances the bed by one time step.
     pub fn step<O: Observer>(&mut self, bed: &mut Bed, obs: &mut O) -> StepStats {
+        let t0 = thread_seconds();
         self.sync_bodies(bed);
         self.detect(bed);
         // The restitution target needs the impact velocity: the velocity at
@@ -29,14 +31,24 @@ impl Solver {
         // over every contact: a tenth of a step on a bed at rest).
         self.known_law_residual = None;
         let (sweeps, residual, converged) = match self.params.solver {
-            SolverKind::Nlgs => self.solve(&bed.radius, obs),
+            SolverKind::Nlgs => {
+                let t1 = thread_seconds();
+                out.stage.setup = t1 - t0;
+                let solved = self.solve(&bed.radius, obs);
+                out.stage.gauss_seidel = thread_seconds() - t1;
+                solved
+            }
             SolverKind::Newton => match self.quiescence() {
                 (true, warm) => {
+                    out.stage.setup = thread_seconds() - t0;
                     out.quiescent = true;
                     self.known_law_residual = Some(warm);
                     (0, 0.0, true)
                 }
-                (false, _) => self.newton_step(&bed.radius, obs, &mut out),
+                (false, _) => {
+                    out.stage.setup = thread_seconds() - t0;
+                    self.newton_step(&bed.radius, obs, &mut out)
+                }
             },
         };
         if self.params.solver == SolverKind::Newton && self.params.split {
@@ -50,7 +62,9 @@ impl Solver {
             .take()
             .unwrap_or_else(|| self.law_residual())
             / (self.params.gravity * self.params.dt);
+        let t2 = thread_seconds();
         let projected = self.integrate(bed);
+        out.stage.projection = thread_seconds() - t2;
         self.store_impulses();
         self.step_index += 1;
         self.time += self.params.dt;
@@ -75,6 +89,9 @@ impl Solver {
             ..out
         };
         self.build_views(bed, obs.wants_cd_contacts());
+        let mut stats = stats;
+        let s = &mut stats.stage;
+        s.other = (thread_seconds() - t0) - s.total();
         obs.cd_step(&CdStepView {
             step: self.step_index,
             sim_time: self.time,
