@@ -200,3 +200,52 @@ fn the_direct_phase_is_a_newton_scene_choice() {
     gs.cd.solver = SolverKind::Nlgs;
     assert_eq!(direct_phases(&gs), 0);
 }
+
+#[test]
+fn the_direct_phase_never_moves_a_disk_farther_than_a_step_can() {
+    // Eight disks in a ring on the floor around a periodic box, every other
+    // one raised by 0.02 d (a shallow zig-zag), each overlapping both
+    // neighbours by 0.01 d. The overlaps come apart only by a deeper
+    // zig-zag, and near the flat ring the gaps' normals are almost
+    // horizontal: Gauss–Newton steps, linear in the rise, overshoot (0.12 d
+    // in one phase when this was written). The farthest a step can move a
+    // disk is `vmax·dt` (0.09 d): the direct phase may not move one farther
+    // (`projection_max_move`), and the sweeps go on in small corrections
+    // (0.027 d at most, measured). Without that bound it jumps.
+    let rise = 0.02;
+    let sx = (0.99f64 * 0.99 - rise * rise).sqrt();
+    let s = scene(8.0 * sx);
+    let d = s.diameter();
+    let start: Vec<(f64, f64)> = (0..8)
+        .map(|i| (0.5 + sx * i as f64, 0.5 + rise * (i % 2) as f64))
+        .collect();
+    // `StepStats::projection`: the largest single correction, a sweep's or
+    // a direct phase's, in d (the sweeps' own are small steps; this ring
+    // takes hundreds of them).
+    let largest_move = |max_move: Option<f64>| {
+        let mut bed = common::bed_with(&s, &[], &start);
+        let mut solver = Solver::new(&s, &bed);
+        solver.params.projection_stall = 10;
+        let bound = solver.params.projection_max_move / d;
+        if let Some(m) = max_move {
+            solver.params.projection_max_move = m;
+        }
+        let st = solver.step(&mut bed, &mut ());
+        (st.projection, bound, st)
+    };
+    let (moved, bound, st) = largest_move(None);
+    assert!(
+        (bound * d - s.cd.vmax * s.cd.dt).abs() <= 1e-15,
+        "the bound is vmax·dt: {bound:e} d"
+    );
+    assert!(
+        st.projection_direct > 0 && moved <= bound,
+        "a correction of {moved:.3} d, more than vmax·dt = {bound:.3} d: {st:?}"
+    );
+    let (unbounded, _, st) = largest_move(Some(f64::INFINITY));
+    eprintln!("ring: largest correction {moved:.4} d with the bound, {unbounded:.4} d without");
+    assert!(
+        unbounded > bound,
+        "without the bound the phase should jump (largest correction {unbounded:.3} d): {st:?}"
+    );
+}

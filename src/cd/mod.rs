@@ -188,13 +188,18 @@ pub struct CdParams {
     /// `(W + κ JᵀJ) Δx = −κ Jᵀ g`, with `κ = projection_penalty` (1e8) ×
     /// the largest mass, bodies at rest weighted `projection_still_weight`
     /// (1e4) in `W` (Newton solver), and a step that moves a body more than
-    /// `projection_trust` (100) × the worst held gap damped.
+    /// `projection_trust` (100) × the worst held gap, or more than
+    /// `projection_max_move`, damped; a phase that moved a body farther
+    /// than `projection_max_move` in all is undone. That bound is `vmax·dt`
+    /// (0.09 d by default), the farthest the step itself can move a body:
+    /// the projection corrects the step's motion, it does not add another.
     pub projection_stall: u32,
     pub projection_stall_ratio: f64,
     pub projection_iterations: u32,
     pub projection_penalty: f64,
     pub projection_still_weight: f64,
     pub projection_trust: f64,
+    pub projection_max_move: f64,
     /// Newton: try the split at the bed at rest first (`split.rs`).
     pub split: bool,
     /// Newton: a step it does not solve is solved by Gauss–Seidel from the
@@ -261,6 +266,7 @@ impl CdParams {
             projection_penalty: 1e8,
             projection_still_weight: 1e4,
             projection_trust: 100.0,
+            projection_max_move: c.vmax * c.dt,
             split: c.split,
             newton_gs_fallback: true,
         }

@@ -276,8 +276,10 @@ impl Solver {
     /// A contact held apart is let go where a step leaves it open, and an
     /// overlap that appears is held apart (`g ≥ 0` as an active set). A
     /// step that moves a body more than `CdParams::projection_trust` × the
-    /// worst held gap (a near-dependent set) is damped
-    /// (Levenberg–Marquardt: `W(1 + μ)`). Where the closed gaps cannot all
+    /// worst held gap (a near-dependent set), or more than
+    /// `CdParams::projection_max_move` (`vmax·dt`, the farthest the step
+    /// itself moves a body), is damped (Levenberg–Marquardt: `W(1 + μ)`),
+    /// and a phase that moved a body farther than that in all is undone. Where the closed gaps cannot all
     /// be closed, the overlaps alone are pushed out from the least-squares
     /// point. The phase is undone where it leaves the worst held or
     /// overlapping gap no smaller than it was (`None`: the sweeps go on as
@@ -328,7 +330,13 @@ impl Solver {
             bed.pos.copy_from_slice(&start);
             return None;
         }
-        let mut largest = 0.0f64;
+        let largest = (bed.n_fixed..bed.len())
+            .map(|i| (bed.pos[i] - start[i]).length())
+            .fold(0.0, f64::max);
+        if largest > self.params.projection_max_move {
+            bed.pos.copy_from_slice(&start);
+            return None;
+        }
         let g = self.params.gravity;
         for i in bed.n_fixed..bed.len() {
             let dx = bed.pos[i] - start[i];
@@ -336,7 +344,6 @@ impl Solver {
                 continue;
             }
             self.moved[i] += dx.length();
-            largest = largest.max(dx.length());
             // m g Δy, as the sweeps count it.
             *lift += g * dx.y / self.inv_m[i];
         }
@@ -410,7 +417,7 @@ impl Solver {
             self.params.projection_penalty,
             self.params.projection_still_weight,
         );
-        let trust = self.params.projection_trust * worst;
+        let trust = (self.params.projection_trust * worst).min(self.params.projection_max_move);
         let rows: Vec<(usize, usize, DVec2, f64)> = (0..self.contacts.len())
             .filter(|&k| held[k] != FREE)
             .map(|k| {

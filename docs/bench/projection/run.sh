@@ -7,7 +7,8 @@
 # the 1600-disk θc = 0 hard case with the direct phase
 # (hard-case-theta0-1600-direct.json). About two CPU-hours in all (the
 # sweeps alone at θc = 0 take minutes a run, the hard case 15 minutes).
-# Usage: docs/bench/projection/run.sh [path/to/granrec]
+# The 150-disk runs alone: `docs/bench/projection/run.sh BIN small`.
+# Usage: docs/bench/projection/run.sh [path/to/granrec [small]]
 set -euo pipefail
 cd "$(dirname "$0")/../../.."
 bin="${1:-${CARGO_TARGET_DIR:-target}/release/granrec}"
@@ -23,9 +24,19 @@ run() { # variant theta seed particles width
   "$bin" --scene "$tmp/$1.toml" --theta-c "$2" --seed "$3" --particles "$4" --width "$5" \
     --metrics-json "$out/$1-t$2-n$4-s$3.json" -q
 }
+if [ "${2:-}" = small ]; then
+  for v in direct sweeps; do
+    for t in 10 30 50 70; do
+      for s in 1 2 3 4 5 6 7 8; do run $v $t $s 150 16; done
+    done
+  done
+  exit 0
+fi
 for v in direct sweeps; do
   run $v 0 0 150 16
-  for s in 4 5 6 7; do run $v 10 $s 150 16; done
+  for t in 10 30 50 70; do
+    for s in 1 2 3 4 5 6 7 8; do run $v $t $s 150 16; done
+  done
   for s in 4 5 6 7 8 9 10 11; do run $v 40 $s 1000 32; done
 done
 for s in 4 5 6 7; do run direct 0 $s 150 16; done
