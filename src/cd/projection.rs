@@ -279,9 +279,9 @@ impl Solver {
     /// worst held gap (a near-dependent set), or more than
     /// `CdParams::projection_max_move` (`vmax·dt`, the farthest the step
     /// itself moves a body), is damped (Levenberg–Marquardt: `W(1 + μ)`),
-    /// and a phase that moved a body farther than that in all is undone. Where the closed gaps cannot all
-    /// be closed, the overlaps alone are pushed out from the least-squares
-    /// point. The phase is undone where it leaves the worst held or
+    /// and a phase that moved a body farther than that in all is undone.
+    /// Where the closed gaps cannot all be closed, the overlaps alone are
+    /// pushed out from the least-squares point. The phase is undone where it leaves the worst held or
     /// overlapping gap no smaller than it was (`None`: the sweeps go on as
     /// if it had not been tried); else returns the largest move of a body
     /// (m), and the sweeps go on over every contact.

@@ -71,7 +71,7 @@ impl Solver {
         let (ke, vmax) = self.kinetic(bed);
         // Gauss–Seidel work of the step: the solve's, plus Newton's rounds.
         let gs = sweeps > 0;
-        let stats = StepStats {
+        let mut stats = StepStats {
             sweeps: sweeps + out.sweeps,
             visits: out.visits + if gs { self.visits } else { 0 },
             cg_solves: out.cg_solves + if gs { self.cg.0 } else { 0 },
@@ -89,9 +89,7 @@ impl Solver {
             ..out
         };
         self.build_views(bed, obs.wants_cd_contacts());
-        let mut stats = stats;
-        let s = &mut stats.stage;
-        s.other = (thread_seconds() - t0) - s.total();
+        stats.stage.other = (thread_seconds() - t0) - stats.stage.total();
         obs.cd_step(&CdStepView {
             step: self.step_index,
             sim_time: self.time,
