@@ -65,6 +65,7 @@ const HEADER: [&str; 32] = [
 ];
 
 fn main() -> Result<()> {
+    granrec::clock::time_stages(true);
     let args: Vec<String> = std::env::args().skip(1).collect();
     let quick = args.iter().any(|a| a == "--quick");
     let scaling = args.iter().any(|a| a == "--scaling");

@@ -182,8 +182,9 @@ pub struct CdStats {
     /// Releases made because the bed was not at rest after `max_wait_s`.
     #[serde(default)]
     pub wait_cap_hits: u64,
-    /// Thread CPU time of the run's stages (not written to the results:
-    /// it differs between two runs of the same scene).
+    /// Thread CPU time of the run's stages where `clock::time_stages` is
+    /// on, else zero (not written to the results: it differs between two
+    /// runs of the same scene).
     #[serde(skip)]
     pub stage_cpu_s: StageTimes,
 }

@@ -59,7 +59,7 @@ use super::block_llt::BlockLlt;
 
 use super::{Contact, Snapshot, Solver, StepStats, law::Law};
 use crate::bed::Other;
-use crate::clock::thread_seconds;
+use crate::clock::stage_seconds;
 use crate::observer::ContactStatus;
 use crate::observer::Observer;
 
@@ -203,20 +203,20 @@ impl Solver {
     ) -> (u32, f64, bool) {
         let mut warm = Snapshot::default();
         warm.take(0.0, &self.v, &self.omega, &self.contacts);
-        let t0 = thread_seconds();
+        let t0 = stage_seconds();
         if self.params.split {
             let solved = self.split_solve(radius, obs, out, &warm, false);
             let st = &mut out.stage;
-            st.split_other += (thread_seconds() - t0) - st.split_moving - st.split_bed;
+            st.split_other += (stage_seconds() - t0) - st.split_moving - st.split_bed;
             if solved {
                 return (0, 0.0, true);
             }
             out.split_failed = true;
             warm.restore(&mut self.v, &mut self.omega, &mut self.contacts);
         }
-        let t1 = thread_seconds();
+        let t1 = stage_seconds();
         let solved = self.newton_whole(radius, obs, out, &warm);
-        out.stage.whole_step += thread_seconds() - t1;
+        out.stage.whole_step += stage_seconds() - t1;
         solved
     }
 

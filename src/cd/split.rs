@@ -46,7 +46,7 @@ use super::contact::Contact;
 use super::law::Delassus;
 use super::{Snapshot, Solver, StepStats};
 use crate::bed::Other;
-use crate::clock::thread_seconds;
+use crate::clock::stage_seconds;
 use crate::observer::Observer;
 use bed::BedFactor;
 
@@ -170,7 +170,7 @@ impl Solver {
             // solve before has the same moving part (the attempts before it
             // ran as they did): Gauss–Seidel at once, not the same Newton
             // iterations again.
-            let t0 = thread_seconds();
+            let t0 = stage_seconds();
             let (sweeps, _, _) = if sp.fallback && sp.newton_failed_at == Some(attempt) {
                 let mut warm = Snapshot::default();
                 warm.take(0.0, &child.v, &child.omega, &child.contacts);
@@ -179,7 +179,7 @@ impl Solver {
                 child.newton_step(radius, obs, &mut cs)
             };
             if !sp.fallback {
-                out.stage.split_moving += thread_seconds() - t0;
+                out.stage.split_moving += stage_seconds() - t0;
             }
             out.newton_iterations += cs.newton_iterations;
             out.factorizations += cs.factorizations;
@@ -199,10 +199,10 @@ impl Solver {
         }
         // The velocities of these impulses; the bed's are its imbalance.
         self.recompute_velocities();
-        let t1 = thread_seconds();
+        let t1 = stage_seconds();
         let corrected = self.correct_bed(sp, radius, tol, out);
         if !sp.fallback {
-            out.stage.split_bed += thread_seconds() - t1;
+            out.stage.split_bed += stage_seconds() - t1;
         }
         corrected?;
 

@@ -5,13 +5,13 @@ use super::diagnostics::StepStats;
 use super::projection::Projected;
 use super::{Solver, SolverKind};
 use crate::bed::Bed;
-use crate::clock::thread_seconds;
+use crate::clock::stage_seconds;
 use crate::observer::{CdStepView, Observer};
 use glam::DVec2;
 impl Solver {
     /// Advances the bed by one time step.
     pub fn step<O: Observer>(&mut self, bed: &mut Bed, obs: &mut O) -> StepStats {
-        let t0 = thread_seconds();
+        let t0 = stage_seconds();
         self.sync_bodies(bed);
         self.detect(bed);
         // The restitution target needs the impact velocity: the velocity at
@@ -32,21 +32,21 @@ impl Solver {
         self.known_law_residual = None;
         let (sweeps, residual, converged) = match self.params.solver {
             SolverKind::Nlgs => {
-                let t1 = thread_seconds();
+                let t1 = stage_seconds();
                 out.stage.setup = t1 - t0;
                 let solved = self.solve(&bed.radius, obs);
-                out.stage.gauss_seidel = thread_seconds() - t1;
+                out.stage.gauss_seidel = stage_seconds() - t1;
                 solved
             }
             SolverKind::Newton => match self.quiescence() {
                 (true, warm) => {
-                    out.stage.setup = thread_seconds() - t0;
+                    out.stage.setup = stage_seconds() - t0;
                     out.quiescent = true;
                     self.known_law_residual = Some(warm);
                     (0, 0.0, true)
                 }
                 (false, _) => {
-                    out.stage.setup = thread_seconds() - t0;
+                    out.stage.setup = stage_seconds() - t0;
                     self.newton_step(&bed.radius, obs, &mut out)
                 }
             },
@@ -62,9 +62,9 @@ impl Solver {
             .take()
             .unwrap_or_else(|| self.law_residual())
             / (self.params.gravity * self.params.dt);
-        let t2 = thread_seconds();
+        let t2 = stage_seconds();
         let projected = self.integrate(bed);
-        out.stage.projection = thread_seconds() - t2;
+        out.stage.projection = stage_seconds() - t2;
         self.store_impulses();
         self.step_index += 1;
         self.time += self.params.dt;
@@ -89,7 +89,7 @@ impl Solver {
             ..out
         };
         self.build_views(bed, obs.wants_cd_contacts());
-        stats.stage.other = (thread_seconds() - t0) - stats.stage.total();
+        stats.stage.other = (stage_seconds() - t0) - stats.stage.total();
         obs.cd_step(&CdStepView {
             step: self.step_index,
             sim_time: self.time,
