@@ -2,7 +2,10 @@
 //! nonlinear Gauss–Seidel (`cd.solver = "nlgs"`, the default) and the
 //! experimental Newton solver (`"newton"`). Writes `OUT.csv` (one row per
 //! run, appended as each run ends) and `OUT.md` (the table, rendered from
-//! the CSV). Thread CPU time; every run sequential on one thread.
+//! the CSV, and a second table of each stage's share of a run's time,
+//! from `CdStats::stage_cpu_s`: the stage timing is switched on here).
+//! Thread CPU time; every run sequential on one thread. A CSV written by
+//! another version of the bench (other columns) is refused.
 //!
 //! `cargo run --release --example cd_solvers -- docs/bench/solvers`
 //! (1000 disks at 40°, both solvers, seeds 1–3; 500 disks at 40°, both
@@ -271,7 +274,7 @@ fn markdown(rows: &[Vec<String>], scaling: bool) -> Result<String> {
             r[0], r[1], r[2], r[3], r[4], cpu
         );
         let mut inside = 0.0;
-        for i in 24..32 {
+        for i in 24..HEADER.len() {
             inside += num(i)?;
             write!(line, " {:.0} % |", 100.0 * num(i)? / cpu)?;
         }
