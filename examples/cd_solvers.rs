@@ -1,6 +1,6 @@
 //! The two CD step solvers side by side, run by run, on the same scenes:
-//! nonlinear Gauss–Seidel (`cd.solver = "nlgs"`, the default) and the
-//! experimental Newton solver (`"newton"`). Writes `OUT.csv` (one row per
+//! the default Newton solver (`cd.solver = "newton"`, with the projection's
+//! direct phase) and the paper's nonlinear Gauss–Seidel (`"nlgs"`). Writes `OUT.csv` (one row per
 //! run, appended as each run ends) and `OUT.md` (the table, rendered from
 //! the CSV, and a second table of each stage's share of a run's time,
 //! from `CdStats::stage_cpu_s`: the stage timing is switched on here).

@@ -146,13 +146,15 @@ pub struct CdSpec {
     /// (docs/physics.md, "Conjugate-gradient steps").
     #[serde(skip_serializing_if = "Option::is_none")]
     pub krylov: Option<bool>,
-    /// The step solver: `nlgs` (the paper's nonlinear Gauss–Seidel with the
-    /// CG steps, the default) or `newton` (experimental: exact quiescence
-    /// check, then an active-set method with a sparse Cholesky
-    /// factorization; docs/physics.md, "The Newton step solver"). The
-    /// Newton keys are written out only when they differ from their
-    /// defaults, so results keys of earlier runs stay valid.
-    #[serde(skip_serializing_if = "is_nlgs")]
+    /// The step solver: `newton` (the default: exact quiescence check, then
+    /// an active-set method with a sparse Cholesky factorization, Gauss–Seidel
+    /// as its counted fallback; docs/physics.md, "The Newton step solver") or
+    /// `nlgs` (the paper's nonlinear Gauss–Seidel with the CG steps, kept to
+    /// compare against). Keys at their defaults are not written out, so a
+    /// results key names the scene as this version runs it; granrec 0.1 had
+    /// `nlgs` as the default, and its CD records are refused
+    /// (`sweep::read_results`).
+    #[serde(skip_serializing_if = "is_newton")]
     pub solver: crate::cd::SolverKind,
     /// Newton: largest law residual of a solved step, in g·dt.
     #[serde(skip_serializing_if = "is_default_law_tolerance")]
@@ -174,24 +176,21 @@ pub struct CdSpec {
     pub split: bool,
     /// Newton: where the gap projection's position Gauss–Seidel stalls, a
     /// direct (Gauss–Newton) phase on the gaps it is closing
-    /// (docs/physics.md, "The projection's direct phase"). Off by default
-    /// (the sweeps alone, as Gauss–Seidel has them); on, it removes most
-    /// unconverged steps at small critical angles.
-    #[serde(skip_serializing_if = "is_false")]
+    /// (docs/physics.md, "The projection's direct phase"). On by default: it
+    /// removes most unconverged steps at small critical angles; `false`
+    /// leaves the sweeps alone, as Gauss–Seidel has them.
+    #[serde(skip_serializing_if = "is_true")]
     pub projection_direct: bool,
 }
 fn is_true(b: &bool) -> bool {
     *b
 }
-fn is_false(b: &bool) -> bool {
-    !*b
-}
 
 const DEFAULT_LAW_TOLERANCE: f64 = 1e-7;
 const DEFAULT_REGULARIZATION: f64 = 1e-8;
 const DEFAULT_NEWTON_MAX_ITERATIONS: i64 = 40;
-fn is_nlgs(s: &crate::cd::SolverKind) -> bool {
-    *s == crate::cd::SolverKind::Nlgs
+fn is_newton(s: &crate::cd::SolverKind) -> bool {
+    *s == crate::cd::SolverKind::Newton
 }
 fn is_default_law_tolerance(x: &f64) -> bool {
     *x == DEFAULT_LAW_TOLERANCE
@@ -273,12 +272,12 @@ impl Default for CdSpec {
             shuffle: false,
             alert_d: 0.1,
             krylov: None,
-            solver: crate::cd::SolverKind::Nlgs,
+            solver: crate::cd::SolverKind::Newton,
             law_tolerance: DEFAULT_LAW_TOLERANCE,
             regularization: DEFAULT_REGULARIZATION,
             newton_max_iterations: DEFAULT_NEWTON_MAX_ITERATIONS,
             split: true,
-            projection_direct: false,
+            projection_direct: true,
         }
     }
 }

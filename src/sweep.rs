@@ -241,13 +241,32 @@ fn not_a_record(v: &Value) -> Option<&'static str> {
     None
 }
 
+/// Why a run record cannot be read as the scene it names, or `None`: a run
+/// of contact dynamics (`cd`, `ca-relax`) by granrec 0.1, where the step
+/// solver's default was `nlgs` and the projection's direct phase was off.
+/// Keys at their defaults are left out of the scene and its key, so such a
+/// record's key and scene now name a `newton` run (0.2 flipped both
+/// defaults, issue #11): it would be taken for one. The old records are not
+/// rewritten: the user sweeps them again into a new file.
+fn stale_default(v: &Value) -> Option<String> {
+    let version = v["granrec_version"].as_str()?;
+    let method = v["scene"]["method"].as_str().unwrap_or("ca");
+    (version.starts_with("0.1.") && method != "ca").then(|| {
+        format!(
+            "a {method} run of granrec {version}, whose CD solver defaulted to nlgs (since 0.2: \
+             newton); sweep it again into a new results file"
+        )
+    })
+}
+
 /// Reads a results file. Every complete line must be a granrec run record:
 /// anything else (another program's file, a corrupt line anywhere) is an
 /// error naming the file and the line, and the file is not touched. A last
 /// line without a newline that is a whole run record is a run
 /// (`unterminated`); only one that is not JSON but begins like a record,
 /// after at least one complete run, is taken for a line torn by an
-/// interrupted run (`torn`). A file that does not exist is empty.
+/// interrupted run (`torn`). A file that does not exist is empty. A CD run
+/// of granrec 0.1 is refused too ([`stale_default`]).
 pub fn read_results(path: &Path) -> Result<Results> {
     let f = match std::fs::File::open(path) {
         Ok(f) => f,
@@ -303,6 +322,9 @@ fn read_results_from(mut f: std::fs::File, path: &Path) -> Result<Results> {
             None => Ok(v),
             Some(why) => Err(why.to_string()),
         });
+        if let Some(why) = parsed.as_ref().ok().and_then(stale_default) {
+            bail!("{name} line {line}: {why}; the file is left as it is");
+        }
         match parsed {
             Ok(value) => {
                 let key = value["key"].as_str().unwrap_or_default().to_string();

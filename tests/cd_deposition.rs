@@ -5,7 +5,7 @@ mod common;
 use common::assert_cd_end_state;
 use glam::DVec2;
 use granrec::bed::Bed;
-use granrec::cd::{CdStats, Solver, settle};
+use granrec::cd::{CdStats, Solver, SolverKind, settle};
 use granrec::deposition::run;
 use granrec::observer::{CdStepView, Observer};
 use granrec::scene::{Method, Scene, SubstrateKind};
@@ -220,6 +220,7 @@ fn settling_never_creates_energy() {
     for seed in [5, 6] {
         let s = small(Method::CaRelax, 30.0, 80, seed);
         let (mut bed, _) = granrec::deposition::deposit_ca(&s, &mut ()).unwrap();
+        let before = bed.pos.clone();
         let mut solver = Solver::new(&s, &bed);
         let mut stats = CdStats::default();
         let mut t = trace_for(&s, bed.len() - 1);
@@ -253,9 +254,25 @@ fn settling_never_creates_energy() {
         }
         let worst = t.overlap.iter().cloned().fold(0.0, f64::max) / s.diameter();
         assert!(worst < 1e-2, "seed {seed}: overlap reached {worst} d");
+        // Overall: no energy gained, and some lost wherever the packing
+        // rearranged (a CA packing the rolling law holds stays exactly at
+        // rest under the exact step solver: seed 6 does, in 10 steps).
+        let (e0, e1) = (t.energy[0], *t.energy.last().unwrap());
         assert!(
-            t.energy.last().unwrap() < &t.energy[0],
-            "relaxation must lose energy overall"
+            e1 <= e0 + round,
+            "seed {seed}: relaxation gained {:e} J",
+            e1 - e0
+        );
+        let moved = before
+            .iter()
+            .zip(&bed.pos)
+            .map(|(a, b)| (*a - *b).length())
+            .fold(0.0, f64::max);
+        assert!(
+            moved < 1e-6 * s.diameter() || e1 < e0 - round,
+            "seed {seed}: the packing moved {} d and lost {:e} J",
+            moved / s.diameter(),
+            e0 - e1
         );
     }
 }
@@ -269,6 +286,9 @@ fn cd_is_denser_than_ca_with_the_largest_gap_at_intermediate_angles() {
     // methods (paired), so the comparison is not drowned in seed noise.
     let angles = [10.0, 30.0, 50.0, 70.0, 85.0];
     let mut rows = Vec::new();
+    // At 85°, per seed: (statically admissible CA packing, largest
+    // displacement of its relaxation in d).
+    let mut at_85 = Vec::new();
     for &tc in &angles {
         let (mut ca, mut rx, mut cd) = (0.0, 0.0, 0.0);
         for seed in 0..3 {
@@ -278,6 +298,15 @@ fn cd_is_denser_than_ca_with_the_largest_gap_at_intermediate_angles() {
                 let out = run(&s, &mut ()).unwrap();
                 if method != Method::Ca {
                     assert_final_state(&format!("{method:?} θc={tc} seed {seed}"), &out, &s);
+                }
+                if method == Method::CaRelax && tc == 85.0 {
+                    let (bed, _) = granrec::deposition::deposit_ca(&s, &mut ()).unwrap();
+                    let law = granrec::cd::CdParams::from_scene(&s).law;
+                    let verdict = granrec::statics::check(&bed, &law, 1e-9 * s.diameter());
+                    at_85.push((
+                        verdict.unwrap() == granrec::statics::Statics::Admissible,
+                        out.relax.unwrap().max_displacement_d,
+                    ));
                 }
                 let rho = out.metrics.rho.unwrap() / 3.0;
                 match method {
@@ -322,15 +351,25 @@ fn cd_is_denser_than_ca_with_the_largest_gap_at_intermediate_angles() {
             "CA-relax between CA and CD at {tc}°: {table}"
         );
     }
-    // At 85° CD deposition stays at CA, but relaxing a finished CA packing
-    // does not: CA packings at 85° are statically inadmissible under the
-    // rolling law (tests/statics.rs, on 1000-disk beds) and rearrange as a
-    // whole, which CD deposition, toppling each unstable branch as it
-    // forms, never builds (measured: +0.019 over CA, CD −0.005).
-    let (_, ca, rx, cd) = rows[4];
+    // At 85° CD deposition stays at CA, toppling each unstable branch as it
+    // forms, but a finished CA packing is often statically inadmissible
+    // under the rolling law (the statics LP: 1 of these 3 is admissible)
+    // and must rearrange when relaxed, while an admissible one must stay:
+    // the exact step solver moves exactly the inadmissible ones, and they
+    // compact. (Gauss–Seidel, unconverged in most of those steps, moved
+    // 93 % of the disks of every inadmissible packing and compacted them by
+    // +0.019 on average.)
+    for (seed, &(admissible, moved)) in at_85.iter().enumerate() {
+        assert!(
+            admissible == (moved < 1e-3),
+            "seed {seed} at 85°: admissible {admissible}, the relaxation moved {moved} d"
+        );
+    }
+    assert!(at_85.iter().any(|a| !a.0), "no inadmissible packing at 85°");
+    let (_, ca, rx, _) = rows[4];
     assert!(
-        rx > ca + 0.01 && rx > cd + 0.01,
-        "CA-relax at 85° compacts beyond CA and CD: {table}"
+        rx > ca + 0.002,
+        "CA-relax at 85° compacts the inadmissible packings: {table}"
     );
 }
 
@@ -351,12 +390,16 @@ fn cd_is_deterministic() {
 }
 
 /// Records the worst Coulomb and rolling-bound excess of any contact after
-/// any step, relative to the bound.
+/// any step, relative to the bound (`worst`) and as an impulse in units of
+/// one disk's `m g dt` (`worst_abs`, the rolling excess divided by `r`).
 #[derive(Default)]
 struct ConeWatch {
     mu_s: f64,
     mu_r_r: f64,
+    r: f64,
+    mg_dt: f64,
     worst: f64,
+    worst_abs: f64,
     steps: u64,
 }
 
@@ -370,6 +413,9 @@ impl Observer for ConeWatch {
             let m = (c.m.abs() - self.mu_r_r * c.rn) / c.rn.max(1e-30);
             if c.rn > 0.0 {
                 self.worst = self.worst.max(t).max(m);
+                let t_abs = c.rt.abs() - self.mu_s * c.rn;
+                let m_abs = (c.m.abs() - self.mu_r_r * c.rn) / self.r;
+                self.worst_abs = self.worst_abs.max(t_abs.max(m_abs) / self.mg_dt);
             }
         }
     }
@@ -379,27 +425,44 @@ impl Observer for ConeWatch {
 }
 
 #[test]
-fn impulses_stay_in_the_coulomb_and_rolling_cones_with_cg_steps() {
-    // With finite sliding friction and the CG steps on (θc = 80°: the
-    // default), every impulse after every step lies in its admissible cone:
-    // the CG step is cut at the first bound, tangential ones included.
-    let mut s = small(Method::Cd, 80.0, 60, 3);
-    s.effects.sliding_friction = Some(0.3);
-    let mut w = ConeWatch {
-        mu_s: 0.3,
-        mu_r_r: 80f64.to_radians().tan() * s.radius(),
-        ..Default::default()
-    };
-    let out = run(&s, &mut w).unwrap();
-    assert!(granrec::cd::CdParams::from_scene(&s).krylov);
-    assert!(
-        out.cd.as_ref().unwrap().cg_solves > 0,
-        "no CG step was taken"
-    );
-    assert!(w.steps > 100);
-    assert!(
-        w.worst < 1e-9,
-        "a bound was exceeded by {:.3e} of itself",
-        w.worst
-    );
+fn impulses_stay_in_the_coulomb_and_rolling_cones_with_either_solver() {
+    // With finite sliding friction, every impulse after every step lies in
+    // its admissible cone: with Gauss–Seidel and the CG steps on (θc = 80°:
+    // their default) the CG step is cut at the first bound, tangential ones
+    // included, so to rounding; the Newton solver holds each bound as a law
+    // of its status, met to its law tolerance: an excess ΔR on a contact
+    // would change a velocity by at least ΔR/m, a law residual of
+    // ΔR/(m g dt) in g·dt, so a solved step has ΔR ≤ law_tolerance·m g dt.
+    for solver in [SolverKind::Nlgs, SolverKind::Newton] {
+        let mut s = small(Method::Cd, 80.0, 60, 3);
+        s.effects.sliding_friction = Some(0.3);
+        s.cd.solver = solver;
+        let mass = s.disks.density * std::f64::consts::PI * s.radius().powi(2);
+        let mut w = ConeWatch {
+            mu_s: 0.3,
+            mu_r_r: 80f64.to_radians().tan() * s.radius(),
+            r: s.radius(),
+            mg_dt: mass * s.cd.gravity * s.cd.dt,
+            ..Default::default()
+        };
+        let out = run(&s, &mut w).unwrap();
+        let cd = out.cd.as_ref().unwrap();
+        assert!(w.steps > 100);
+        if solver == SolverKind::Nlgs {
+            assert!(granrec::cd::CdParams::from_scene(&s).krylov);
+            assert!(cd.cg_solves > 0, "no CG step was taken");
+            assert!(
+                w.worst < 1e-9,
+                "Gauss–Seidel: a bound was exceeded by {:.3e} of itself",
+                w.worst
+            );
+        } else {
+            assert_eq!(cd.unconverged_steps, 0);
+            assert!(
+                w.worst_abs <= s.cd.law_tolerance,
+                "Newton: a bound was exceeded by {:.3e} m g dt",
+                w.worst_abs
+            );
+        }
+    }
 }

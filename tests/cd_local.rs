@@ -112,19 +112,17 @@ fn a_disk_in_a_pocket_carries_the_statics_solution() {
 fn a_twenty_disk_column_stands_when_rolling_is_rigid() {
     // θc = 90°: μr infinite, no sliding: a vertical column on one fixed disk
     // is a rigid chain and stands: it neither tilts nor buckles. It does
-    // shorten by what the solver tolerance leaves as overlap (each step ends
-    // with approach velocities of order tol·g dt, which the gap term turns
-    // back into overlaps of order tol·g dt²), so the shortening must shrink
-    // with the tolerance: that separates numerics from physics.
+    // shorten by what the solver's tolerance leaves as overlap (each step
+    // ends with approach velocities of order tol·g dt, which the gap term
+    // turns back into overlaps of order tol·g dt²). With Gauss–Seidel the
+    // shortening must shrink with its tolerance: that separates numerics
+    // from physics. The Newton solver (the default) solves every step to
+    // its law tolerance, so its shortening is at most 20 such overlaps.
     let col: Vec<(f64, f64)> = (1..=20).map(|k| (8.0, 3.0 + k as f64)).collect();
-    let mut shortening = Vec::new();
-    for tol in [1e-4, 1e-6] {
-        let mut s = scene(90.0);
-        s.cd.tolerance = tol;
-        s.cd.max_sweeps = 5000;
-        let mut bed = common::bed_with(&s, &[(8.0, 3.0)], &col);
+    let stands = |s: &Scene| {
+        let mut bed = common::bed_with(s, &[(8.0, 3.0)], &col);
         let before = bed.pos.clone();
-        let (solver, _) = run_for(&s, &mut bed, 1.0);
+        let (solver, _) = run_for(s, &mut bed, 1.0);
         let sideways = (1..bed.len())
             .map(|i| (bed.pos[i].x - before[i].x).abs())
             .fold(0.0, f64::max);
@@ -134,27 +132,60 @@ fn a_twenty_disk_column_stands_when_rolling_is_rigid() {
             sideways / s.diameter()
         );
         let drop = (before[20].y - bed.pos[20].y) / s.diameter();
-        assert!(drop.abs() < 2e-3, "tol {tol}: the top sank {drop} d");
+        assert!(drop.abs() < 2e-3, "the top sank {drop} d");
         let (f, t) = solver.imbalance(&bed);
         assert!(f < 1e-3 && t < 1e-9, "imbalance force {f}, torque {t}");
-        shortening.push(drop);
+        drop
+    };
+    let mut shortening = Vec::new();
+    for tol in [1e-4, 1e-6] {
+        let mut s = scene(90.0);
+        s.cd.solver = granrec::cd::SolverKind::Nlgs;
+        s.cd.tolerance = tol;
+        s.cd.max_sweeps = 5000;
+        shortening.push(stands(&s));
     }
     assert!(
         shortening[1] < 0.1 * shortening[0].abs().max(1e-9),
-        "shortening {shortening:?} must follow the tolerance"
+        "Gauss–Seidel: shortening {shortening:?} must follow the tolerance"
     );
-    // At a finite θc the same column, tilted slightly, buckles and falls.
-    let s60 = scene(60.0);
-    let tilted: Vec<(f64, f64)> = (1..=20)
-        .map(|k| (8.0 + 0.02 * k as f64 / 20f64.sqrt(), 3.0 + k as f64))
-        .collect();
-    let mut bed = common::bed_with(&s60, &[(8.0, 3.0)], &tilted);
-    let top0 = bed.pos[20];
-    run_for(&s60, &mut bed, 2.0);
+    let s = scene(90.0);
+    let bound = 20.0 * s.cd.law_tolerance * s.cd.gravity * s.cd.dt.powi(2) / s.diameter();
+    let drop = stands(&s);
     assert!(
-        (bed.pos[20] - top0).length() > 1.0 * s60.diameter(),
-        "a rolling column must buckle"
+        drop.abs() <= bound,
+        "Newton: the top sank {drop} d, more than {bound} d"
     );
+    // Tilted slightly (each disk touching the one below, δ = 0.02/√20 d to
+    // its side), the column is a stuck chain whose contact k carries the torque
+    // of the n disks above it about its contact point, M = m g δ n²/2, on
+    // Rn = n m g: it stands while M ≤ μr r Rn at every contact, that is
+    // while μr ≥ δ n / (2 r) at the bottom one (n = 20): μr ≥ 0.089,
+    // θc ≥ 5.1°. So at 60° it must stand (Gauss–Seidel lets it fall, as it
+    // lets the leaning chain of tests/hard_cases.rs topple: measured, its
+    // top moved 21.5 d in these 2 s) and at 2° it must buckle and fall.
+    let delta = 0.02 / 20f64.sqrt();
+    let tilted: Vec<(f64, f64)> = (1..=20)
+        .map(|k| {
+            (
+                8.0 + delta * k as f64,
+                3.0 + (1.0 - delta * delta).sqrt() * k as f64,
+            )
+        })
+        .collect();
+    let top_move = |tc: f64| {
+        let s = scene(tc);
+        let mut bed = common::bed_with(&s, &[(8.0, 3.0)], &tilted);
+        let top0 = bed.pos[20];
+        run_for(&s, &mut bed, 2.0);
+        (bed.pos[20] - top0).length() / s.diameter()
+    };
+    let critical = (delta * 20.0).atan().to_degrees();
+    assert!((5.0..5.2).contains(&critical), "{critical}");
+    let stands = top_move(60.0);
+    assert!(stands < 1e-6, "at 60° the tilted column moved {stands} d");
+    let falls = top_move(2.0);
+    assert!(falls > 1.0, "at 2° the tilted column moved only {falls} d");
 }
 
 #[test]

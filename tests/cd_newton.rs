@@ -1,4 +1,4 @@
-//! The experimental Newton step solver (`cd.solver = "newton"`) against
+//! The Newton step solver (`cd.solver = "newton"`, the default) against
 //! hand-solved cases and against Gauss–Seidel where both converge.
 //!
 //! What it is pinned to do: solve a step's laws to the law tolerance
@@ -65,19 +65,29 @@ fn largest_move(before: &[DVec2], bed: &Bed) -> f64 {
 }
 
 #[test]
-fn the_solver_is_a_scene_choice() {
-    let s = Scene::from_toml("method = \"cd\"\n[cd]\nsolver = \"newton\"\n").unwrap();
-    assert_eq!(s.cd.solver, SolverKind::Newton);
-    assert_eq!(Scene::default().cd.solver, SolverKind::Nlgs);
+fn the_solver_is_a_scene_choice_and_newton_with_the_direct_phase_is_the_default() {
+    let s = Scene::from_toml("method = \"cd\"\n[cd]\nsolver = \"nlgs\"\n").unwrap();
+    assert_eq!(s.cd.solver, SolverKind::Nlgs);
+    let d = Scene::default();
+    assert_eq!(d.cd.solver, SolverKind::Newton);
+    assert!(d.cd.projection_direct);
     let e = Scene::from_toml("[cd]\nsolver = \"fast\"\n").unwrap_err();
     let e = format!("{e:#}");
     assert!(
         e.contains("line 2") && e.contains("newton") && e.contains("nlgs"),
         "{e}"
     );
-    // The default is not written out, so results keys of earlier runs hold.
-    assert!(!Scene::default().to_toml().contains("solver"));
-    assert!(scene(40.0).to_toml().contains("solver = \"newton\""));
+    // Defaults are not written out (a results key names the scene as this
+    // version runs it); the paper's solver and the sweeps-only projection
+    // are, and read back as themselves.
+    let toml = d.to_toml();
+    assert!(!toml.contains("solver") && !toml.contains("projection_direct"));
+    let mut g = d.clone();
+    g.cd.solver = SolverKind::Nlgs;
+    g.cd.projection_direct = false;
+    let toml = g.to_toml();
+    assert!(toml.contains("solver = \"nlgs\"") && toml.contains("projection_direct = false"));
+    assert_eq!(Scene::from_toml(&toml).unwrap(), g);
 }
 
 #[test]

@@ -409,6 +409,7 @@ fn leaning_chain(s: &Scene, n: usize, lean_deg: f64) -> Bed {
 /// returns how far any disk moved (d), the guard and the solver's stats.
 fn rigid_leaning_chain(seconds: f64, krylov: bool) -> (f64, Guard, CdStats, Scene) {
     let mut s = cd_scene(90.0, SubstrateKind::Floor, 32.0);
+    s.cd.solver = SolverKind::Nlgs; // Gauss–Seidel, alone or with its CG steps
     s.cd.krylov = Some(krylov);
     let mut bed = leaning_chain(&s, 30, 20.0);
     let before = bed.pos.clone();
@@ -621,9 +622,11 @@ fn the_smallest_and_largest_time_steps_stay_stable() {
     assert!(s.validate().unwrap_err().to_string().contains("cd.dt"));
 }
 
-/// Largest displacement (d) of a CA packing at θc = 90° relaxed by CD.
-fn ca_relax_at_ninety(krylov: Option<bool>) -> f64 {
+/// Largest displacement (d) of a CA packing at θc = 90° relaxed by CD, with
+/// the given solver (and, for Gauss–Seidel, CG steps).
+fn ca_relax_at_ninety(solver: SolverKind, krylov: Option<bool>) -> f64 {
     let mut s = Scene::default();
+    s.cd.solver = solver;
     s.method = Method::CaRelax;
     s.theta_c_deg = 90.0;
     s.disks.count = 150;
@@ -637,9 +640,12 @@ fn a_ca_packing_at_ninety_degrees_is_static_under_contact_dynamics() {
     // At θc = 90° nothing can roll or slide and every CA disk rests with a
     // positive normal force, so the CA packing is statically admissible
     // (tests/statics.rs) and relaxing it by CD must move nothing. With the
-    // default solver (conjugate-gradient steps on at this θc) it stays.
-    let moved = ca_relax_at_ninety(None);
-    assert!(moved < 1e-2, "moved {moved} d");
+    // default (Newton) solver it stays, and so it does with Gauss–Seidel and
+    // its conjugate-gradient steps (on by default at this θc).
+    for solver in [SolverKind::Newton, SolverKind::Nlgs] {
+        let moved = ca_relax_at_ninety(solver, None);
+        assert!(moved < 1e-2, "{solver:?} moved {moved} d");
+    }
 }
 
 #[test]
@@ -649,6 +655,6 @@ fn gauss_seidel_alone_lets_a_static_ca_packing_at_ninety_degrees_move() {
     // 0–2: ρ 0.394 → 0.436, CD deposition 0.457). Pinned so that a change
     // that makes Gauss–Seidel alone hold them is noticed and the default
     // revisited.
-    let moved = ca_relax_at_ninety(Some(false));
+    let moved = ca_relax_at_ninety(SolverKind::Nlgs, Some(false));
     assert!(moved > 0.1, "Gauss–Seidel alone moved only {moved} d");
 }

@@ -113,7 +113,9 @@ fn particles_level_logs_no_steps() {
 
 #[test]
 fn cd_recording_holds_every_time_step_and_sweep() {
+    // Gauss–Seidel (the paper's solver): a row per sweep on its timeline.
     let mut s = Scene::default();
+    s.cd.solver = granrec::cd::SolverKind::Nlgs;
     s.method = Method::Cd;
     s.disks.count = 6;
     s.box_.width_d = 8.0;
@@ -139,6 +141,38 @@ fn cd_recording_holds_every_time_step_and_sweep() {
     );
     assert_eq!(rows["world/bed"] as u64, logged.bed_frames);
     assert_eq!(rows["log/release"], 6);
+}
+
+#[test]
+fn cd_recording_holds_every_newton_iteration() {
+    // The default solver: every Newton iteration (residual, statuses
+    // changed, step length) on the `newton_iteration` timeline, as the
+    // second reader in .ci/run counts them.
+    let mut s = Scene::default();
+    s.method = Method::Cd;
+    s.disks.count = 6;
+    s.box_.width_d = 8.0;
+    let path = tmp("newton.rrd");
+    let (out, logged) = record(&s, Level::Iterations, &path);
+    let cd = out.cd.unwrap();
+    let (rows, timelines) = read_back(&path);
+    for t in ["particle", "step", "sim_time", "newton_iteration"] {
+        assert!(
+            timelines.iter().any(|x| x == t),
+            "timeline {t} missing: {timelines:?}"
+        );
+    }
+    assert!(cd.newton_iterations > 0);
+    assert_eq!(logged.steps, cd.steps);
+    assert_eq!(logged.newton_iterations, cd.newton_iterations);
+    for e in [
+        "solver/newton/residual",
+        "solver/newton/status_changes",
+        "solver/newton/step_length",
+    ] {
+        assert_eq!(rows[e] as u64, cd.newton_iterations, "{e}");
+    }
+    assert_eq!(rows["world/contacts"] as u64, cd.steps + 6);
 }
 
 #[test]

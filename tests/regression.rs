@@ -19,7 +19,7 @@ use granrec::scene::Scene;
 use sha2::{Digest, Sha256};
 
 /// The committed hashes: (test, SHA-256 of the end state).
-const HASHES: [(&str, &str); 2] = [
+const HASHES: [(&str, &str); 3] = [
     // 208 bodies (8 substrate disks).
     (
         "ca",
@@ -29,6 +29,11 @@ const HASHES: [(&str, &str); 2] = [
     (
         "cd",
         "e1ae8eed6f7ad1ee8257a47aca3c6b0ca7f58d1c34044cc27bb959a9324fd2ce",
+    ),
+    // 48 bodies, 783 CD steps.
+    (
+        "cd-newton",
+        "c6a9a36931ef6cfe77f1fbae39bee437de18645dec740eba49f63549aaa86227",
     ),
 ];
 
@@ -64,6 +69,16 @@ relaxation = 0.8
 shuffle = false
 alert_d = 0.1
 krylov = false
+solver = "nlgs"
+"#;
+
+/// The Newton solver's keys, every one explicit, in place of `solver = "nlgs"`.
+const NEWTON: &str = r#"solver = "newton"
+law_tolerance = 1e-7
+regularization = 1e-8
+newton_max_iterations = 40
+split = true
+projection_direct = true
 "#;
 
 fn scene(method: &str, count: usize) -> Scene {
@@ -145,6 +160,18 @@ fn a_small_cd_run_ends_in_the_committed_state() {
     let s = scene("cd", 20);
     assert!(s.cd.krylov == Some(false) && s.effects.sliding_friction.is_none());
     check("cd", &s);
+}
+
+#[test]
+fn a_small_newton_cd_run_ends_in_the_committed_state() {
+    // 40 disks at θc = 40° on 8 contiguous substrate disks, seed 1, with the
+    // default step solver (Newton, the split, the projection's direct phase),
+    // every setting explicit.
+    let s = scene("cd", 40);
+    let text = s.to_toml().replace("solver = \"nlgs\"\n", NEWTON);
+    let s = Scene::from_toml(&text).unwrap();
+    assert_eq!(s.cd.solver, granrec::cd::SolverKind::Newton);
+    check("cd-newton", &s);
 }
 
 #[test]

@@ -246,6 +246,79 @@ fn a_sweep_pointed_at_a_file_that_is_not_a_results_file_leaves_it_byte_identical
 }
 
 #[test]
+fn a_cd_run_of_granrec_0_1_is_refused_and_a_ca_run_is_kept() {
+    // granrec 0.1's CD default was Gauss–Seidel, and a key leaves defaults
+    // out: its CD records' keys now name Newton runs. sweep, merge and
+    // figures refuse such a file with one line and leave it as it is; CA
+    // records, which no default change touched, are still read.
+    let d = dir("stale-default");
+    let ca = d.join("ca.jsonl");
+    small_sweep(&ca, &["--seeds", "1", "--theta-c", "40"]);
+    let cd = d.join("cd.jsonl");
+    small_sweep(
+        &cd,
+        &[
+            "--seeds",
+            "1",
+            "--theta-c",
+            "90",
+            "--particles",
+            "6",
+            "--methods",
+            "cd",
+        ],
+    );
+    let version = format!("\"granrec_version\":\"{}\"", env!("CARGO_PKG_VERSION"));
+    for p in [&ca, &cd] {
+        let text = std::fs::read_to_string(p).unwrap();
+        assert!(text.contains(&version), "{text}");
+        std::fs::write(p, text.replace(&version, "\"granrec_version\":\"0.1.0\"")).unwrap();
+    }
+    // The old CA run is still a run: resuming finds it done.
+    let before = std::fs::read(&ca).unwrap();
+    small_sweep(&ca, &["--seeds", "1", "--theta-c", "40"]);
+    assert_eq!(
+        std::fs::read(&ca).unwrap(),
+        before,
+        "the CA run was run again"
+    );
+    let bytes = std::fs::read(&cd).unwrap();
+    let listing = names(&d);
+    let out = d.join("merged.jsonl");
+    let figs = d.join("figs");
+    let cd_s = cd.to_str().unwrap();
+    for args in [
+        vec![
+            "sweep",
+            "--width",
+            "8",
+            "-q",
+            "--seeds",
+            "1",
+            "--theta-c",
+            "90",
+            "--particles",
+            "6",
+            "--methods",
+            "cd",
+            "--out",
+            cd_s,
+        ],
+        vec!["merge", "--out", out.to_str().unwrap(), cd_s],
+        vec!["figures", "-q", "--out", figs.to_str().unwrap(), cd_s],
+    ] {
+        let err = refused(&args, "line 1: a cd run of granrec 0.1.0");
+        assert!(err.contains("nlgs") && err.contains("cd.jsonl"), "{err}");
+        assert_eq!(
+            std::fs::read(&cd).unwrap(),
+            bytes,
+            "{args:?} changed the file"
+        );
+        assert_eq!(names(&d), listing, "{args:?} wrote something");
+    }
+}
+
+#[test]
 fn a_corrupt_line_in_the_middle_is_reported_and_nothing_is_cut() {
     let d = dir("corrupt");
     let p = d.join("res.jsonl");
