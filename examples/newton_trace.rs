@@ -3,7 +3,9 @@
 //! needed Gauss–Seidel sweeps (rounds or the fallback; every step that needed
 //! a solve with `TRACE_ALL=1`); then the run's statistics.
 //!
-//! `cargo run --release --example newton_trace -- [particles] [theta_c] [steps printed] [newton_max_iterations] [seed] [width_d] [newton|nlgs]`
+//! `cargo run --release --example newton_trace -- [particles] [theta_c] [steps printed] [newton_max_iterations] [seed] [width_d] [newton|nlgs] [direct|sweeps]`
+//! (the last: the gap projection with its direct phase, or its sweeps
+//! alone; unset, the default for the angle: the phase below 12.5°).
 use granrec::cd::{NewtonIteration, SolverKind};
 use granrec::observer::{CdStepView, Observer};
 use granrec::scene::{Method, Scene};
@@ -63,6 +65,11 @@ fn main() -> anyhow::Result<()> {
     }
     if a.get(7).is_some_and(|x| x == "nlgs") {
         s.cd.solver = SolverKind::Nlgs;
+    }
+    match a.get(8).map(String::as_str) {
+        Some("sweeps") => s.cd.projection_direct = Some(false),
+        Some("direct") => s.cd.projection_direct = Some(true),
+        _ => {}
     }
     s.validate()?;
     let mut t = Trace {

@@ -176,11 +176,12 @@ pub struct CdSpec {
     pub split: bool,
     /// Newton: where the gap projection's position Gauss–Seidel stalls, a
     /// direct (Gauss–Newton) phase on the gaps it is closing
-    /// (docs/physics.md, "The projection's direct phase"). On by default: it
-    /// removes most unconverged steps at small critical angles; `false`
-    /// leaves the sweeps alone, as Gauss–Seidel has them.
-    #[serde(skip_serializing_if = "is_true")]
-    pub projection_direct: bool,
+    /// (docs/physics.md, "The projection's direct phase"). Unset (the
+    /// default): on where the rolling law is weak, `μr < tan 12.5°`, where
+    /// it removes nearly all unconverged steps; off above, where the sweeps
+    /// alone do as well at half the cost (`cd::projection_direct_by_default`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub projection_direct: Option<bool>,
 }
 fn is_true(b: &bool) -> bool {
     *b
@@ -277,7 +278,7 @@ impl Default for CdSpec {
             regularization: DEFAULT_REGULARIZATION,
             newton_max_iterations: DEFAULT_NEWTON_MAX_ITERATIONS,
             split: true,
-            projection_direct: true,
+            projection_direct: None,
         }
     }
 }

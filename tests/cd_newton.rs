@@ -65,26 +65,42 @@ fn largest_move(before: &[DVec2], bed: &Bed) -> f64 {
 }
 
 #[test]
-fn the_solver_is_a_scene_choice_and_newton_with_the_direct_phase_is_the_default() {
+fn the_solver_is_a_scene_choice_and_newton_is_the_default() {
     let s = Scene::from_toml("method = \"cd\"\n[cd]\nsolver = \"nlgs\"\n").unwrap();
     assert_eq!(s.cd.solver, SolverKind::Nlgs);
     let d = Scene::default();
     assert_eq!(d.cd.solver, SolverKind::Newton);
-    assert!(d.cd.projection_direct);
     let e = Scene::from_toml("[cd]\nsolver = \"fast\"\n").unwrap_err();
     let e = format!("{e:#}");
     assert!(
         e.contains("line 2") && e.contains("newton") && e.contains("nlgs"),
         "{e}"
     );
+    // The projection's direct phase, unset: on below θc = 12.5° (and with
+    // free rolling), off above; Gauss–Seidel never takes it.
+    assert_eq!(d.cd.projection_direct, None);
+    let stall = |tc: f64, f: &dyn Fn(&mut Scene)| {
+        let mut s = d.clone();
+        s.method = Method::Cd;
+        s.theta_c_deg = tc;
+        f(&mut s);
+        granrec::cd::CdParams::from_scene(&s).projection_stall
+    };
+    assert!(stall(0.0, &|_| {}) > 0 && stall(12.0, &|_| {}) > 0);
+    assert_eq!(stall(13.0, &|_| {}), 0);
+    assert_eq!(stall(40.0, &|_| {}), 0);
+    assert!(stall(40.0, &|s| s.effects.rolling_friction = false) > 0);
+    assert!(stall(40.0, &|s| s.cd.projection_direct = Some(true)) > 0);
+    assert_eq!(stall(0.0, &|s| s.cd.projection_direct = Some(false)), 0);
+    assert_eq!(stall(0.0, &|s| s.cd.solver = SolverKind::Nlgs), 0);
     // Defaults are not written out (a results key names the scene as this
-    // version runs it); the paper's solver and the sweeps-only projection
-    // are, and read back as themselves.
+    // version runs it); the paper's solver and a set projection key are,
+    // and read back as themselves.
     let toml = d.to_toml();
     assert!(!toml.contains("solver") && !toml.contains("projection_direct"));
     let mut g = d.clone();
     g.cd.solver = SolverKind::Nlgs;
-    g.cd.projection_direct = false;
+    g.cd.projection_direct = Some(false);
     let toml = g.to_toml();
     assert!(toml.contains("solver = \"nlgs\"") && toml.contains("projection_direct = false"));
     assert_eq!(Scene::from_toml(&toml).unwrap(), g);

@@ -173,10 +173,11 @@ fn a_squeezed_lattice_is_restored_and_the_direct_phase_ends_the_sweeps() {
 
 #[test]
 fn the_direct_phase_is_a_newton_scene_choice() {
-    // The squeezed lattice above, one step: by default (Newton,
-    // `cd.projection_direct = true`) the projection takes a direct phase
-    // there; with `projection_direct = false` it sweeps alone; Gauss–Seidel
-    // (the paper's method) keeps the sweeps alone either way.
+    // The squeezed lattice above, one step: at θc = 90° by default the
+    // projection sweeps alone; with `cd.projection_direct = true` the
+    // Newton solver's projection takes a direct phase there, and so it does
+    // by default at θc = 0; Gauss–Seidel (the paper's method) keeps the
+    // sweeps alone either way.
     let s0 = scene(8.0);
     let h = 3f64.sqrt() / 2.0;
     let fixed: Vec<(f64, f64)> = (0..8).map(|i| (i as f64 + 0.5, 0.5)).collect();
@@ -192,14 +193,15 @@ fn the_direct_phase_is_a_newton_scene_choice() {
         let mut solver = Solver::new(s, &bed);
         solver.step(&mut bed, &mut ()).projection_direct
     };
-    let on = Scene::default();
-    assert_eq!(on.cd.solver, SolverKind::Newton);
-    assert!(on.cd.projection_direct);
-    assert!(direct_phases(&s0) > 0);
-    let mut off = s0.clone();
-    off.cd.projection_direct = false;
-    assert_eq!(direct_phases(&off), 0);
-    let mut gs = s0.clone();
+    assert_eq!(s0.cd.projection_direct, None);
+    assert_eq!(direct_phases(&s0), 0);
+    let mut on = s0.clone();
+    on.cd.projection_direct = Some(true);
+    assert!(direct_phases(&on) > 0);
+    let mut zero = s0.clone();
+    zero.theta_c_deg = 0.0;
+    assert!(direct_phases(&zero) > 0);
+    let mut gs = on.clone();
     gs.cd.solver = SolverKind::Nlgs;
     assert_eq!(direct_phases(&gs), 0);
 }

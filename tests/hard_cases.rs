@@ -215,7 +215,7 @@ fn cd_lattice(
     let mut s = cd_scene(0.0, SubstrateKind::Row, 8.0);
     s.disks.count = count;
     s.cd.solver = solver;
-    s.cd.projection_direct = direct;
+    s.cd.projection_direct = Some(direct);
     let mut g = Guard::new(&s);
     let out = run(&s, &mut g).unwrap();
     let (dev, layers) = lattice_deviation(&out.bed, s.diameter());
@@ -366,32 +366,49 @@ fn cd_at_zero_angle_grows_stably_over_two_hundred_layers_with_the_newton_solver(
 fn a_two_hundred_disk_column_stands_when_rolling_is_rigid() {
     // θc = 90°: a vertical column of 200 touching disks on one fixed disk is
     // one rigid chain. It must neither tilt nor buckle, and its shortening
-    // (overlaps the tolerance leaves) must stay small.
-    // From a cold start (no impulses to warm-start from), at the default
-    // settings (CG steps on at this θc, cap 1000): measured, at most 251
-    // sweeps in a step and no step at the cap. (While touching contacts had
-    // the target −g/dt, each sweep pushed the lower disks' overlaps out
-    // again and the column needed the cap raised to 100 000 to stand.)
+    // (overlaps the tolerance leaves) must stay small. From a cold start (no
+    // impulses to warm-start from):
+    // - the Newton solver (the default) solves every step to its law
+    //   tolerance, so the shortening is at most 200 contacts' approach of
+    //   law_tolerance·g·dt over one step each (measured: 10 steps, no
+    //   Gauss–Seidel sweep, overlaps of 2e-13 d);
+    // - Gauss–Seidel with its CG steps (on at this θc, cap 1000): measured,
+    //   at most 251 sweeps in a step and no step at the cap. (While touching
+    //   contacts had the target −g/dt, each sweep pushed the lower disks'
+    //   overlaps out again and the column needed the cap raised to 100 000
+    //   to stand.)
     // docs/physics.md, "Hard cases".
-    let s = cd_scene(90.0, SubstrateKind::Floor, 16.0);
-    let col: Vec<(f64, f64)> = (1..=200).map(|k| (8.0, 0.5 + k as f64)).collect();
-    let mut bed = common::bed_with(&s, &[(8.0, 0.5)], &col);
-    let before = bed.pos.clone();
-    let mut g = Guard::new(&s);
-    let (solver, stats, _) = settle_for(&s, &mut bed, 0.3, &mut g);
-    g.check("200-disk column", 1e-3, &s, 200);
-    let d = s.diameter();
-    let sideways = (1..bed.len())
-        .map(|i| (bed.pos[i].x - before[i].x).abs())
-        .fold(0.0, f64::max);
-    assert!(sideways < 1e-12 * d, "tilted by {} d", sideways / d);
-    let sank = (before[200].y - bed.pos[200].y) / d;
-    // 200 contacts, each left overlapping by ~5e-5 d by the tolerance.
-    assert!(sank.abs() < 2e-2, "the top sank by {sank} d");
-    let (f, _) = solver.imbalance(&bed);
-    assert!(f < 1e-2, "force imbalance {f} m g");
-    assert!(stats.final_max_speed < s.release.rest_speed);
-    assert_eq!(stats.unconverged_steps, 0, "steps at the sweep cap");
+    for solver in [SolverKind::Newton, SolverKind::Nlgs] {
+        let mut s = cd_scene(90.0, SubstrateKind::Floor, 16.0);
+        s.cd.solver = solver;
+        let col: Vec<(f64, f64)> = (1..=200).map(|k| (8.0, 0.5 + k as f64)).collect();
+        let mut bed = common::bed_with(&s, &[(8.0, 0.5)], &col);
+        let before = bed.pos.clone();
+        let mut g = Guard::new(&s);
+        let (solver_, stats, _) = settle_for(&s, &mut bed, 0.3, &mut g);
+        g.check(&format!("200-disk column, {solver:?}"), 1e-3, &s, 200);
+        let d = s.diameter();
+        let sideways = (1..bed.len())
+            .map(|i| (bed.pos[i].x - before[i].x).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            sideways < 1e-12 * d,
+            "{solver:?}: tilted by {} d",
+            sideways / d
+        );
+        let sank = (before[200].y - bed.pos[200].y) / d;
+        // Gauss–Seidel: 200 contacts, each left overlapping by ~5e-5 d by
+        // its tolerance.
+        let bound = match solver {
+            SolverKind::Newton => 200.0 * s.cd.law_tolerance * s.cd.gravity * s.cd.dt.powi(2) / d,
+            SolverKind::Nlgs => 2e-2,
+        };
+        assert!(sank.abs() < bound, "{solver:?}: the top sank by {sank} d");
+        let (f, _) = solver_.imbalance(&bed);
+        assert!(f < 1e-2, "{solver:?}: force imbalance {f} m g");
+        assert!(stats.final_max_speed < s.release.rest_speed);
+        assert_eq!(stats.unconverged_steps, 0, "{solver:?}: unconverged steps");
+    }
 }
 
 /// A straight chain of `n` disks leaning at `lean_deg` from the vertical on

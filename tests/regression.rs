@@ -78,7 +78,7 @@ law_tolerance = 1e-7
 regularization = 1e-8
 newton_max_iterations = 40
 split = true
-projection_direct = true
+projection_direct = false
 "#;
 
 fn scene(method: &str, count: usize) -> Scene {
@@ -165,8 +165,8 @@ fn a_small_cd_run_ends_in_the_committed_state() {
 #[test]
 fn a_small_newton_cd_run_ends_in_the_committed_state() {
     // 40 disks at θc = 40° on 8 contiguous substrate disks, seed 1, with the
-    // default step solver (Newton, the split, the projection's direct phase),
-    // every setting explicit.
+    // default step solver (Newton, the split, the projection's sweeps alone
+    // as at every θc from 12.5° up), every setting explicit.
     let s = scene("cd", 40);
     let text = s.to_toml().replace("solver = \"nlgs\"\n", NEWTON);
     let s = Scene::from_toml(&text).unwrap();

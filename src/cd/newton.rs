@@ -1,4 +1,4 @@
-//! The exact step solver (`cd.solver = "newton"`, experimental): an
+//! The exact step solver (`cd.solver = "newton"`, the default): an
 //! active-set method on the whole Moreau–Jean step problem, with a sparse
 //! Cholesky factorization of the regularised Delassus matrix (faer).
 //!
