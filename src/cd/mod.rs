@@ -104,14 +104,15 @@ pub fn krylov_by_default(mu_r: f64) -> bool {
 
 /// Whether the Newton solver's gap projection takes its direct phase when
 /// the scene does not say: where the rolling law is weak, `μr < tan 12.5°`
-/// (free rolling included). Measured (`docs/bench/projection/run.sh`: 150
-/// disks, 16 d, eight paired seeds, unconverged steps with the phase
-/// against the sweeps alone): 85 against 2008 at θc = 0 (five seeds against
-/// one), 25 against 1160 at 10° (two seeds of the sweeps' eight jam, 335
-/// and 816); from 15° up no better (15°: 18 against 3; 30°: 1 against 1;
-/// 50°: 4 against 0; 70°: 34 against 30; 1000 disks at 40°, seeds 4–11:
-/// 345 against 233) and about twice the time. 12.5° is the midpoint of the
-/// last angle where it wins and the first where it does not.
+/// (free rolling included). Measured (`docs/bench/projection/run.sh BIN
+/// summary` tabulates the committed runs: 150 disks, 16 d, eight paired
+/// seeds; unconverged steps with the phase against the sweeps alone): 25
+/// against 1160 at 10°, where the sweeps jam two seeds of eight (335 and
+/// 816), and 85 on five seeds against 2008 on one at θc = 0; from 15° up
+/// no better (15°: 18 against 3, 25°: 6 against 32, 50°: 4 against 0,
+/// 70°: 34 against 30; 1000 disks at 40°, seeds 4–11: 345 against 233),
+/// and on the small beds 1.2–3.7× the wall time. 12.5° is the midpoint of
+/// the last angle where it wins and the first where it does not.
 pub fn projection_direct_by_default(mu_r: f64) -> bool {
     mu_r < 12.5f64.to_radians().tan()
 }

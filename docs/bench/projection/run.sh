@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The gap projection's direct phase (cd.projection_direct = true) against
-# the sweeps alone (false, the default), with the Newton solver
+# the sweeps alone (false), with the Newton solver (unset, the default
+# takes the phase below θc = 12.5°: cd::projection_direct_by_default)
 # (docs/physics.md, "The projection's direct phase" and "What limits it
 # now"): writes one metrics file per run into this folder, named
 # <variant>-t<θc>-n<disks>-s<seed>.json, variant `direct` or `sweeps`, and
@@ -8,11 +9,31 @@
 # (hard-case-theta0-1600-direct.json). About two CPU-hours in all (the
 # sweeps alone at θc = 0 take minutes a run, the hard case 15 minutes).
 # The 150-disk runs alone: `docs/bench/projection/run.sh BIN small`.
-# Usage: docs/bench/projection/run.sh [path/to/granrec [small]]
+# `docs/bench/projection/run.sh BIN summary` runs nothing and prints, per
+# variant, angle and size, the unconverged steps of each seed, their sum
+# and the summed wall time, from the files here.
+# Usage: docs/bench/projection/run.sh [path/to/granrec [small|summary]]
 set -euo pipefail
 cd "$(dirname "$0")/../../.."
 bin="${1:-${CARGO_TARGET_DIR:-target}/release/granrec}"
 out=docs/bench/projection
+if [ "${2:-}" = summary ]; then
+  exec python3 - "$out" <<'PY'
+import glob, json, re, sys
+from collections import defaultdict
+runs = defaultdict(list)
+for f in glob.glob(sys.argv[1] + "/*-t*-n*-s*.json"):
+    v, t, n, s = re.match(r".*/(\w+)-t(\d+)-n(\d+)-s(\d+)\.json$", f).groups()
+    r = json.load(open(f))
+    runs[(v, int(t), int(n))].append((int(s), r["cd"]["unconverged_steps"], r["wall_s"]))
+print("| variant | θc | disks | seeds | unconverged, seed by seed | sum | wall (s) |")
+print("|---|---|---|---|---|---|---|")
+for (v, t, n), rs in sorted(runs.items(), key=lambda k: (k[0][2], k[0][1], k[0][0])):
+    rs.sort()
+    print(f"| {v} | {t} | {n} | {' '.join(str(s) for s, _, _ in rs)} | {' '.join(str(u) for _, u, _ in rs)} "
+          f"| {sum(u for _, u, _ in rs)} | {sum(w for _, _, w in rs):.1f} |")
+PY
+fi
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 for v in direct sweeps; do
@@ -26,7 +47,7 @@ run() { # variant theta seed particles width
 }
 if [ "${2:-}" = small ]; then
   for v in direct sweeps; do
-    for t in 10 30 50 70; do
+    for t in 10 15 20 25 30 50 70; do
       for s in 1 2 3 4 5 6 7 8; do run $v $t $s 150 16; done
     done
   done
@@ -34,7 +55,7 @@ if [ "${2:-}" = small ]; then
 fi
 for v in direct sweeps; do
   run $v 0 0 150 16
-  for t in 10 30 50 70; do
+  for t in 10 15 20 25 30 50 70; do
     for s in 1 2 3 4 5 6 7 8; do run $v $t $s 150 16; done
   done
   for s in 4 5 6 7 8 9 10 11; do run $v 40 $s 1000 32; done
