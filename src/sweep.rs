@@ -245,8 +245,9 @@ fn not_a_record(v: &Value) -> Option<&'static str> {
 /// of contact dynamics (`cd`, `ca-relax`) by granrec 0.1, where the step
 /// solver's default was `nlgs`. Keys at their defaults are left out of the
 /// scene and its key, so such a record's key and scene now name a `newton`
-/// run (0.2 made it the default, issue #11): it would be taken for one. The old records are not
-/// rewritten: the user sweeps them again into a new file.
+/// run (0.2 made it the default, issue #11): it would be taken for one. The
+/// old records are not rewritten: the user sweeps them again into a new
+/// file.
 fn stale_default(v: &Value) -> Option<String> {
     let version = v["granrec_version"].as_str()?;
     let method = v["scene"]["method"].as_str().unwrap_or("ca");
