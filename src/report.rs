@@ -134,6 +134,18 @@ pub fn table(scene: &Scene, out: &RunOutput) -> String {
         s += &format!("  CA relaxation steps     {}\n", ca.steps);
     }
     if let Some(cd) = &out.cd {
+        let p = crate::cd::CdParams::from_scene(scene);
+        s += &format!(
+            "  CD step solver          {}\n",
+            match p.solver {
+                crate::cd::SolverKind::Newton if p.projection_stall > 0 => {
+                    "newton, the gap projection with its direct phase"
+                }
+                crate::cd::SolverKind::Newton => "newton, the gap projection's sweeps alone",
+                crate::cd::SolverKind::Nlgs if p.krylov => "nlgs (Gauss–Seidel), with CG steps",
+                crate::cd::SolverKind::Nlgs => "nlgs (Gauss–Seidel), without CG steps",
+            }
+        );
         s += &format!(
             "  CD steps                {} ({:.2} s simulated), sweeps/step {:.2} mean, {} max, {} unconverged\n",
             cd.steps,

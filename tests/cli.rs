@@ -311,3 +311,33 @@ fn compare_needs_a_recording_and_each_method_once() {
         "a failed compare left a recording"
     );
 }
+
+#[test]
+fn the_report_names_the_step_solver_that_ran() {
+    // The default (Newton; the projection's direct phase below 12.5° only)
+    // and the paper's Gauss–Seidel, as a scene selects it.
+    let line = |args: &[&str]| {
+        let o = granrec(args);
+        assert!(o.status.success(), "{args:?}");
+        String::from_utf8_lossy(&o.stdout)
+            .lines()
+            .find(|l| l.contains("CD step solver"))
+            .map(str::to_string)
+            .unwrap_or_default()
+    };
+    let small = ["--method", "cd", "--particles", "8", "--width", "8"];
+    let with = |extra: &[&'static str]| [&small[..], extra].concat();
+    assert!(
+        line(&with(&["--theta-c", "40"])).ends_with("newton, the gap projection's sweeps alone")
+    );
+    assert!(
+        line(&with(&["--theta-c", "10"]))
+            .ends_with("newton, the gap projection with its direct phase")
+    );
+    let scene = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/recordings/cd-nlgs-theta40.toml"
+    );
+    assert!(line(&with(&["--scene", scene])).ends_with("nlgs (Gauss–Seidel), without CG steps"));
+    assert!(line(&["--method", "ca", "--particles", "8", "--width", "8"]).is_empty());
+}

@@ -255,19 +255,17 @@ fn a_cd_run_of_granrec_0_1_is_refused_and_a_ca_run_is_kept() {
     let ca = d.join("ca.jsonl");
     small_sweep(&ca, &["--seeds", "1", "--theta-c", "40"]);
     let cd = d.join("cd.jsonl");
-    small_sweep(
-        &cd,
-        &[
-            "--seeds",
-            "1",
-            "--theta-c",
-            "90",
-            "--particles",
-            "6",
-            "--methods",
-            "cd",
-        ],
-    );
+    let cd_runs = [
+        "--seeds",
+        "1",
+        "--theta-c",
+        "90",
+        "--particles",
+        "6",
+        "--methods",
+        "cd",
+    ];
+    small_sweep(&cd, &cd_runs);
     let version = format!("\"granrec_version\":\"{}\"", env!("CARGO_PKG_VERSION"));
     for p in [&ca, &cd] {
         let text = std::fs::read_to_string(p).unwrap();
@@ -287,23 +285,14 @@ fn a_cd_run_of_granrec_0_1_is_refused_and_a_ca_run_is_kept() {
     let out = d.join("merged.jsonl");
     let figs = d.join("figs");
     let cd_s = cd.to_str().unwrap();
+    let resume: Vec<&str> = SMALL
+        .iter()
+        .chain(&cd_runs)
+        .chain(&["--out", cd_s])
+        .copied()
+        .collect();
     for args in [
-        vec![
-            "sweep",
-            "--width",
-            "8",
-            "-q",
-            "--seeds",
-            "1",
-            "--theta-c",
-            "90",
-            "--particles",
-            "6",
-            "--methods",
-            "cd",
-            "--out",
-            cd_s,
-        ],
+        resume,
         vec!["merge", "--out", out.to_str().unwrap(), cd_s],
         vec!["figures", "-q", "--out", figs.to_str().unwrap(), cd_s],
     ] {
