@@ -1,7 +1,8 @@
 //! The two CD step solvers side by side, run by run, on the same scenes:
-//! the default Newton solver (`cd.solver = "newton"`, with the projection's
-//! direct phase) and the paper's nonlinear Gauss–Seidel (`"nlgs"`). Writes `OUT.csv` (one row per
-//! run, appended as each run ends) and `OUT.md` (the table, rendered from
+//! the default Newton solver (`cd.solver = "newton"`, the projection's
+//! direct phase at its default: on below θc = 12.5°) and the paper's
+//! nonlinear Gauss–Seidel (`"nlgs"`). Writes `OUT.csv` (one row per run,
+//! appended as each run ends) and `OUT.md` (the table, rendered from
 //! the CSV, and a second table of each stage's share of a run's time,
 //! from `CdStats::stage_cpu_s`: the stage timing is switched on here).
 //! Thread CPU time; every run sequential on one thread. A CSV written by
