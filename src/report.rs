@@ -177,6 +177,12 @@ pub fn table(scene: &Scene, out: &RunOutput) -> String {
                 cd.fallbacks
             );
         }
+        if cd.friction_drops > 0 {
+            s += &format!(
+                "  CD friction dropped     {} contacts in {} steps (a contact that re-closes after its friction was switched on is frictionless for its step)\n",
+                cd.friction_drops, cd.friction_drop_steps
+            );
+        }
         if cd.wait_cap_hits > 0 {
             s += &format!(
                 "  CD releases at the cap  {} (the bed was not at rest after release.max_wait_s)\n",

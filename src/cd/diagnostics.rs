@@ -106,6 +106,10 @@ pub struct StepStats {
     pub projection_capped: bool,
     /// Direct phases of the gap projection (`projection.rs`).
     pub projection_direct: u32,
+    /// Contacts whose friction the solver dropped for the step (the Newton
+    /// solver's rule for a contact that re-closes after its friction was
+    /// switched on; `newton.rs`, `close`).
+    pub friction_drops: u32,
     /// Thread CPU time of the step's stages.
     pub stage: StageTimes,
 }
@@ -182,6 +186,12 @@ pub struct CdStats {
     /// Releases made because the bed was not at rest after `max_wait_s`.
     #[serde(default)]
     pub wait_cap_hits: u64,
+    /// Contacts whose friction the solver dropped for their step, summed
+    /// over the steps (`StepStats::friction_drops`), and the steps with one.
+    #[serde(default)]
+    pub friction_drops: u64,
+    #[serde(default)]
+    pub friction_drop_steps: u64,
     /// Thread CPU time of the run's stages where `clock::time_stages` is
     /// on, else zero (not written to the results: it differs between two
     /// runs of the same scene).
@@ -219,6 +229,8 @@ impl CdStats {
         self.projection_sweeps += s.projection_sweeps as u64;
         self.projection_capped_steps += s.projection_capped as u64;
         self.projection_direct_phases += s.projection_direct as u64;
+        self.friction_drops += s.friction_drops as u64;
+        self.friction_drop_steps += (s.friction_drops > 0) as u64;
         self.stage_cpu_s.add(&s.stage);
     }
 
@@ -255,6 +267,11 @@ impl Solver {
     /// step "converged" and stick violated by 4e-3 g·dt). As the stopping
     /// rule at 1e-5, 78% of the steps of a 300-disk deposition ran to the cap
     /// (4× the time), so it is measured and reported instead.
+    /// How many of the step's contacts carry friction.
+    pub(super) fn frictional_contacts(&self) -> usize {
+        self.contacts.iter().filter(|c| c.frictional).count()
+    }
+
     pub(crate) fn law_residual(&self) -> f64 {
         let mut worst: f64 = 0.0;
         for c in &self.contacts {

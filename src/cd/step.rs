@@ -25,6 +25,7 @@ impl Solver {
         self.warm_start();
         self.targets();
         self.frictions();
+        let frictional = self.frictional_contacts();
         let mut out = StepStats::default();
         // A pass that measured the law residual of the state the step ends
         // with leaves it here, so that it is not measured twice (one pass
@@ -57,6 +58,10 @@ impl Solver {
             sp.mark_resting(self, &bed.radius, still);
             self.split = sp;
         }
+        // The Newton solver drops the friction of a contact that re-closes
+        // after its friction was switched on (`newton.rs`, `close`): the law
+        // of that contact for the step, counted.
+        out.friction_drops = (frictional - self.frictional_contacts()) as u32;
         let law_residual = self
             .known_law_residual
             .take()
