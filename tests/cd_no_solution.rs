@@ -84,7 +84,7 @@ fn gauss(mut a: Vec<Vec<f64>>, mut b: Vec<f64>) -> Option<Vec<f64>> {
     let col_scale: Vec<f64> = (0..k)
         .map(|j| a.iter().fold(0.0f64, |m, row| m.max(row[j].abs())))
         .collect();
-    if col_scale.iter().any(|&m| m == 0.0) {
+    if col_scale.contains(&0.0) {
         return None;
     }
     for row in a.iter_mut() {
