@@ -15,7 +15,8 @@
 //! disks on 16 d at 10°–90°, seeds 1–4, both). Rows already in
 //! `OUT.csv` are kept and not run again, so an interrupted run resumes.
 //! `--scaling` instead grows the bed at θc = 90° (Newton 250 to 4000
-//! disks, Gauss–Seidel 250 and 500; seed 1, 32 d) into
+//! disks) and 40° (Newton 250 to 2000), Gauss–Seidel 250 and 500 at both
+//! (seed 1, 32 d), into
 //! `OUT-scaling.*`. `--quick` runs one tiny bed. `--render` runs nothing and
 //! only writes `OUT.md` from the rows in `OUT.csv`.
 use anyhow::{Context, Result};
@@ -92,9 +93,15 @@ fn main() -> Result<()> {
         whole: false,
     };
     let groups: Vec<Group> = if scaling {
-        [250, 500, 1000, 2000, 4000]
-            .into_iter()
-            .map(|n| one(n, 32.0, 90.0, 1..2))
+        // The 90° limit (every contact stuck) to 4000 disks, and the
+        // paper's main angle to 2000: there the Newton solver took 1601 s
+        // of CPU (its hard steps multiply, docs/physics.md, "Where it
+        // stands"), so 4000 disks would take hours.
+        let at = |theta_c: f64, sizes: &'static [usize]| {
+            sizes.iter().map(move |&n| one(n, 32.0, theta_c, 1..2))
+        };
+        at(90.0, &[250, 500, 1000, 2000, 4000])
+            .chain(at(40.0, &[250, 500, 1000, 2000]))
             .collect()
     } else if quick {
         vec![one(20, 8.0, 90.0, 1..2)]
@@ -283,15 +290,16 @@ fn markdown(rows: &[Vec<String>], scaling: bool) -> Result<String> {
         writeln!(stages, "{line}")?;
         writeln!(
             per_step,
-            "| {} | {} | {:.3} |",
+            "| {} | {} | {} | {:.3} |",
             r[0],
+            r[2],
             r[4],
             1e3 * num(5)? / steps.max(1.0)
         )?;
     }
     md.push_str(&stages);
     if scaling {
-        md.push_str("\nCPU per time step (ms), all steps counted:\n\n| disks | solver | CPU per step (ms) |\n|---|---|---|\n");
+        md.push_str("\nCPU per time step (ms), all steps counted:\n\n| disks | θc | solver | CPU per step (ms) |\n|---|---|---|---|\n");
         md.push_str(&per_step);
     }
     Ok(md)
