@@ -256,6 +256,11 @@ impl CdStats {
 }
 
 impl Solver {
+    /// How many of the step's contacts carry friction.
+    pub(super) fn frictional_contacts(&self) -> usize {
+        self.contacts.iter().filter(|c| c.frictional).count()
+    }
+
     /// Largest violation of the contact laws by the current velocities and
     /// impulses (m/s): for each contact, the change of its relative velocity
     /// (normal, tangential, and rolling times the rolling radius) that its
@@ -267,11 +272,6 @@ impl Solver {
     /// step "converged" and stick violated by 4e-3 g·dt). As the stopping
     /// rule at 1e-5, 78% of the steps of a 300-disk deposition ran to the cap
     /// (4× the time), so it is measured and reported instead.
-    /// How many of the step's contacts carry friction.
-    pub(super) fn frictional_contacts(&self) -> usize {
-        self.contacts.iter().filter(|c| c.frictional).count()
-    }
-
     pub(crate) fn law_residual(&self) -> f64 {
         let mut worst: f64 = 0.0;
         for c in &self.contacts {

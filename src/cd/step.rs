@@ -61,7 +61,7 @@ impl Solver {
         // The Newton solver drops the friction of a contact that re-closes
         // after its friction was switched on (`newton.rs`, `close`): the law
         // of that contact for the step, counted.
-        out.friction_drops = (frictional - self.frictional_contacts()) as u32;
+        out.friction_drops = frictional.saturating_sub(self.frictional_contacts()) as u32;
         let law_residual = self
             .known_law_residual
             .take()
