@@ -111,24 +111,38 @@ fn particles_level_logs_no_steps() {
     assert_eq!(rows["world/bed"], 41);
 }
 
-#[test]
-fn cd_recording_holds_every_time_step_and_sweep() {
-    // Gauss–Seidel (the paper's solver): a row per sweep on its timeline.
+/// Records six CD disks on an 8 d box at the `iterations` level with
+/// `solver`, checks that the file has the time timelines and `solver_timeline`,
+/// and returns the run's statistics, what was logged and the rows per entity.
+fn record_six_cd_disks(
+    solver: granrec::cd::SolverKind,
+    solver_timeline: &str,
+) -> (
+    granrec::cd::CdStats,
+    granrec::record::Logged,
+    BTreeMap<String, usize>,
+) {
     let mut s = Scene::default();
-    s.cd.solver = granrec::cd::SolverKind::Nlgs;
+    s.cd.solver = solver;
     s.method = Method::Cd;
     s.disks.count = 6;
     s.box_.width_d = 8.0;
-    let path = tmp("cd.rrd");
+    let path = tmp(&format!("cd-{solver_timeline}.rrd"));
     let (out, logged) = record(&s, Level::Iterations, &path);
-    let cd = out.cd.unwrap();
     let (rows, timelines) = read_back(&path);
-    for t in ["particle", "step", "sim_time", "sweep"] {
+    for t in ["particle", "step", "sim_time", solver_timeline] {
         assert!(
             timelines.iter().any(|x| x == t),
             "timeline {t} missing: {timelines:?}"
         );
     }
+    (out.cd.unwrap(), logged, rows)
+}
+
+#[test]
+fn cd_recording_holds_every_time_step_and_sweep() {
+    // Gauss–Seidel (the paper's solver): a row per sweep on its timeline.
+    let (cd, logged, rows) = record_six_cd_disks(granrec::cd::SolverKind::Nlgs, "sweep");
     assert_eq!(logged.steps, cd.steps);
     assert_eq!(logged.sweeps, cd.sweeps);
     assert_eq!(rows["solver/sweeps"] as u64, cd.steps);
@@ -148,20 +162,8 @@ fn cd_recording_holds_every_newton_iteration() {
     // The default solver: every Newton iteration (residual, statuses
     // changed, step length) on the `newton_iteration` timeline, as the
     // second reader in .ci/run counts them.
-    let mut s = Scene::default();
-    s.method = Method::Cd;
-    s.disks.count = 6;
-    s.box_.width_d = 8.0;
-    let path = tmp("newton.rrd");
-    let (out, logged) = record(&s, Level::Iterations, &path);
-    let cd = out.cd.unwrap();
-    let (rows, timelines) = read_back(&path);
-    for t in ["particle", "step", "sim_time", "newton_iteration"] {
-        assert!(
-            timelines.iter().any(|x| x == t),
-            "timeline {t} missing: {timelines:?}"
-        );
-    }
+    let (cd, logged, rows) =
+        record_six_cd_disks(granrec::cd::SolverKind::Newton, "newton_iteration");
     assert!(cd.newton_iterations > 0);
     assert_eq!(logged.steps, cd.steps);
     assert_eq!(logged.newton_iterations, cd.newton_iterations);
