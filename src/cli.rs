@@ -64,6 +64,18 @@ pub struct BenchArgs {
     /// Tiny runs (a minute): the same tables, for checking the suite itself.
     #[arg(long)]
     pub quick: bool,
+    /// Instead of the suite: the CD step solvers side by side, run by run
+    /// (bench/solvers.csv and .md; hours, resumable: the runs already in
+    /// the CSV are kept).
+    #[arg(long)]
+    pub solvers: bool,
+    /// With --solvers: grow the bed (250 to 4000 disks) instead
+    /// (bench/solvers-scaling.*).
+    #[arg(long, requires = "solvers")]
+    pub scaling: bool,
+    /// With --solvers: run nothing, only write the page from the CSV.
+    #[arg(long, requires = "solvers")]
+    pub render: bool,
     /// No progress bar.
     #[arg(long, short)]
     pub quiet: bool,
@@ -498,6 +510,22 @@ pub fn main_with(cli: Cli) -> Result<()> {
             if let Some(p) = &a.save {
                 save_curves(&a.results, p)?;
             }
+            Ok(())
+        }
+        Some(Command::Bench(a)) if a.solvers => {
+            use crate::bench::solvers::{Suite, run};
+            let suite = match (a.scaling, a.quick) {
+                (true, true) => anyhow::bail!("--scaling and --quick: choose one"),
+                (true, false) => Suite::Scaling,
+                (false, true) => Suite::Quick,
+                (false, false) => Suite::Main,
+            };
+            let files = run(suite, a.render, &a.out, crate::progress::wanted(a.quiet))?;
+            eprintln!(
+                "granrec bench --solvers: {} and {}",
+                files[0].display(),
+                files[1].display()
+            );
             Ok(())
         }
         Some(Command::Bench(a)) => {

@@ -13,13 +13,22 @@ fn main() -> ExitCode {
                 print!("{e}");
                 return ExitCode::SUCCESS;
             }
-            // clap's message spans several lines; its first says what is wrong.
+            // clap's message spans several lines; its first paragraph says
+            // what is wrong (with the missing arguments, if any, on lines
+            // of their own), the rest is usage.
             let text = e.to_string();
-            let first = text
+            let first: Vec<&str> = text
                 .lines()
-                .next()
-                .unwrap_or("invalid arguments")
-                .trim_start_matches("error: ");
+                .take_while(|l| !l.trim().is_empty())
+                .map(str::trim)
+                .collect();
+            let first = first.join(" ");
+            let first = first.trim_start_matches("error: ");
+            let first = if first.is_empty() {
+                "invalid arguments"
+            } else {
+                first
+            };
             eprintln!("granrec: error: {first} (see granrec --help)");
             return ExitCode::from(2);
         }

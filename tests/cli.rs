@@ -230,6 +230,79 @@ fn bench_writes_its_page_tables_and_plot() {
 }
 
 #[test]
+fn solvers_bench_runs_both_solvers_resumes_and_refuses_a_foreign_csv() {
+    // `granrec bench --solvers --quick`: one tiny bed, both solvers.
+    let dir = tmpdir("bench-solvers");
+    let d = dir.to_str().unwrap();
+    let ok = |args: &[&str]| {
+        let out = granrec(args);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    };
+    ok(&["bench", "--solvers", "--quick", "-q", "--out", d]);
+    let csv_path = dir.join("bench/solvers-quick.csv");
+    let csv = std::fs::read_to_string(&csv_path).unwrap();
+    let rows: Vec<Vec<&str>> = csv.lines().map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 3, "a header and two runs: {csv}");
+    assert_eq!(
+        rows[0][..5],
+        ["particles", "width_d", "theta_c", "seed", "solver"]
+    );
+    assert!(rows.iter().all(|r| r.len() == rows[0].len()), "{csv}");
+    let solvers: Vec<&str> = rows[1..].iter().map(|r| r[4]).collect();
+    assert_eq!(solvers, ["nlgs", "newton"]);
+    for r in &rows[1..] {
+        assert_eq!(r[..4], ["20", "8", "90", "1"], "{csv}");
+        let cpu: f64 = r[5].parse().unwrap();
+        let steps: u64 = r[6].parse().unwrap();
+        assert!(cpu > 0.0 && steps > 0, "{csv}");
+    }
+    let md = std::fs::read_to_string(dir.join("bench/solvers-quick.md")).unwrap();
+    let side: Vec<&str> = md
+        .lines()
+        .filter(|l| l.starts_with("| 20 | 8 | 90 | newton | 1 |"))
+        .collect();
+    assert_eq!(side.len(), 1, "the side-by-side row: {md}");
+    // Its ratio is Gauss–Seidel's CPU time over Newton's, from the CSV.
+    let ratio = rows[1][5].parse::<f64>().unwrap() / rows[2][5].parse::<f64>().unwrap();
+    assert!(
+        side[0].contains(&format!("| {ratio:.1}× |")),
+        "{ratio}: {md}"
+    );
+    // Run again: both runs are in the CSV, so nothing runs and nothing
+    // changes in it.
+    ok(&["bench", "--solvers", "--quick", "-q", "--out", d]);
+    assert_eq!(std::fs::read_to_string(&csv_path).unwrap(), csv);
+    // `--render` rewrites the page alone, identically.
+    ok(&[
+        "bench",
+        "--solvers",
+        "--quick",
+        "--render",
+        "-q",
+        "--out",
+        d,
+    ]);
+    assert_eq!(
+        std::fs::read_to_string(dir.join("bench/solvers-quick.md")).unwrap(),
+        md
+    );
+    // A CSV that is not this bench's is refused, and left as it was.
+    let foreign = "theta_c,rho\n40,0.5\n";
+    std::fs::write(&csv_path, foreign).unwrap();
+    fails_with(
+        &["bench", "--solvers", "--quick", "-q", "--out", d],
+        "not a results file of this version of `granrec bench --solvers`",
+    );
+    assert_eq!(std::fs::read_to_string(&csv_path).unwrap(), foreign);
+    // The solvers' options need --solvers.
+    fails_with(&["bench", "--scaling", "--out", d], "--solvers");
+}
+
+#[test]
 fn statics_flag_reports_whether_the_packing_must_rearrange() {
     // `--statics`: a CA packing of 1000 disks is statically admissible at
     // 90° and not at 85° (tests/statics.rs has the physics); without the

@@ -13,6 +13,8 @@
 // Scenes are the default with a few fields changed: clearer as assignments.
 #![allow(clippy::field_reassign_with_default)]
 
+pub mod solvers;
+
 use crate::cd::{self, CdStats, Solver};
 use crate::deposition;
 use crate::metrics::Metrics;
@@ -29,7 +31,7 @@ use std::time::Instant;
 /// solver, nonlinear Gauss–Seidel (`cd.solver = "nlgs"`), whose knobs the
 /// accuracy section turns and whose cost the other CD sections measure. The
 /// default Newton solver is measured against it by the solvers' bench
-/// (`examples/cd_solvers.rs`, docs/bench/solvers.md).
+/// ([`solvers`], `granrec bench --solvers`, docs/bench/solvers.md).
 fn gauss_seidel_scene() -> Scene {
     let mut s = Scene::default();
     s.cd.solver = cd::SolverKind::Nlgs;
