@@ -40,11 +40,26 @@ impl BlockLlt {
     /// The pattern of `n` block rows and columns with the blocks `pairs`
     /// (`(row block, column block)`, row ≥ column; every diagonal block
     /// must be among them), and its symbolic analysis. The values are zero.
+    /// A pattern equal to the one analysed last keeps its analysis: the
+    /// ordering and the symbolic factor depend on the pattern alone, so
+    /// the factor that follows is the same to the bit.
     pub(super) fn analyse(&mut self, n: usize, pairs: &mut Vec<(u32, u32)>) -> Result<(), ()> {
-        self.symbolic = None;
         // Column-major order: by column block l, then row block k.
         pairs.sort_unstable_by_key(|&(k, l)| (l, k));
         pairs.dedup();
+        if self.symbolic.is_some()
+            && self.col_ptr.len() == 3 * n + 1
+            && self.blocks.len() == pairs.len()
+            && self
+                .blocks
+                .iter()
+                .zip(pairs.iter())
+                .all(|(b, &(k, l))| b.0 == k && b.1 == l)
+        {
+            self.values.fill(0.0);
+            return Ok(());
+        }
+        self.symbolic = None;
         self.col_ptr.clear();
         self.row_idx.clear();
         self.blocks.clear();
@@ -134,5 +149,67 @@ impl BlockLlt {
             Par::Seq,
             MemStack::new(mem),
         );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::BlockLlt;
+
+    /// Fills `llt`'s pattern with a diagonally dominant matrix (a value per
+    /// entry from its position), factors it and solves for `b`.
+    fn solve(llt: &mut BlockLlt, b: &[f64]) -> Vec<f64> {
+        let blocks = llt.blocks.clone();
+        for (k, l, cols) in blocks {
+            for (q, &start) in cols.iter().enumerate() {
+                let p0 = if k == l { q } else { 0 };
+                for p in p0..3 {
+                    let v = if k == l && p == q {
+                        20.0 + k as f64
+                    } else {
+                        0.1 * (1 + 3 * k as usize + p + 7 * (3 * l as usize + q)) as f64 / 50.0
+                    };
+                    llt.values[start + p - p0] = v;
+                }
+            }
+        }
+        llt.factor().expect("positive definite");
+        let mut x = b.to_vec();
+        llt.solve_columns(&mut x, 1);
+        x
+    }
+
+    #[test]
+    fn a_pattern_analysed_again_gives_the_same_factor_to_the_bit() {
+        let b: Vec<f64> = (0..12).map(|i| 1.0 + (i as f64).sin()).collect();
+        let chain = || vec![(0, 0), (1, 1), (2, 2), (3, 3), (1, 0), (2, 1), (3, 2)];
+        // A star: the same size and number of blocks, another pattern.
+        let star = || vec![(0, 0), (1, 1), (2, 2), (3, 3), (1, 0), (2, 0), (3, 0)];
+        let mut fresh = BlockLlt::default();
+        fresh.analyse(4, &mut chain()).unwrap();
+        let x_chain = solve(&mut fresh, &b);
+        let mut fresh = BlockLlt::default();
+        fresh.analyse(4, &mut star()).unwrap();
+        let x_star = solve(&mut fresh, &b);
+        assert_ne!(x_chain, x_star, "the two patterns must give two systems");
+        // One factor reused: chain, chain again (kept), star (analysed
+        // anew), chain (anew): each solve is a fresh factor's, bit for bit,
+        // and the values start at zero each time.
+        let mut llt = BlockLlt::default();
+        for (pairs, want) in [
+            (chain(), &x_chain),
+            (chain(), &x_chain),
+            (star(), &x_star),
+            (chain(), &x_chain),
+        ] {
+            let mut pairs = pairs;
+            llt.analyse(4, &mut pairs).unwrap();
+            assert!(llt.values.iter().all(|&v| v == 0.0));
+            let x = solve(&mut llt, &b);
+            assert_eq!(
+                x.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+                want.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+            );
+        }
     }
 }

@@ -466,26 +466,40 @@ impl Solver {
             return false;
         }
         let start: Vec<DVec2> = w.bodies.iter().map(|&i| bed.pos[i]).collect();
+        // Each body's diagonal block in the pattern, and each row's block
+        // between its two bodies (found once, not per entry).
+        let find = |llt: &BlockLlt, k: u32, l: u32| llt.block(k, l).expect("in the pattern");
+        let diag: Vec<usize> = (0..nb as u32).map(|l| find(&w.llt, l, l)).collect();
+        let off: Vec<usize> = rows
+            .iter()
+            .map(|&(a, jb, _, _)| {
+                let (la, lb) = (w.local[a], w.local[jb]);
+                if jb != a && la != u32::MAX && lb != u32::MAX && la != lb {
+                    find(&w.llt, la.max(lb), la.min(lb))
+                } else {
+                    usize::MAX
+                }
+            })
+            .collect();
         let mut mu = 0.0;
         for _ in 0..PROJECTION_DAMPING_TRIES {
             let llt = &mut w.llt;
             llt.values.iter_mut().for_each(|x| *x = 0.0);
             let mut rhs = vec![0.0; 3 * nb];
-            // The value index of entry (p, q) of block (k, l), k ≥ l.
-            let at = |llt: &BlockLlt, k: u32, l: u32, p: usize, q: usize| {
-                let b = llt.block(k, l).expect("in the pattern");
-                let p0 = if k == l { q } else { 0 };
+            // The value index of entry (p, q) of block `b` (a diagonal
+            // block holds its lower triangle only).
+            let at = |llt: &BlockLlt, b: usize, diagonal: bool, p: usize, q: usize| {
+                let p0 = if diagonal { q } else { 0 };
                 llt.blocks[b].2[q] + (p - p0)
             };
             for (l, &i) in w.bodies.iter().enumerate() {
                 let m = mass(i) * (1.0 + mu);
-                let l = l as u32;
                 for q in 0..3 {
-                    let ix = at(llt, l, l, q, q);
+                    let ix = at(llt, diag[l], true, q, q);
                     llt.values[ix] += m;
                 }
             }
-            for &(a, jb, n, gap) in &rows {
+            for (x, &(a, jb, n, gap)) in rows.iter().enumerate() {
                 let nn = [n.x, n.y];
                 let ends = [(a, 1.0), (jb, -1.0)];
                 for (e, &(i, si)) in ends.iter().enumerate() {
@@ -496,7 +510,7 @@ impl Solver {
                     for p in 0..2 {
                         rhs[3 * li as usize + p] -= kappa * si * nn[p] * gap;
                         for q in 0..=p {
-                            let ix = at(llt, li, li, p, q);
+                            let ix = at(llt, diag[li as usize], true, p, q);
                             llt.values[ix] += kappa * nn[p] * nn[q];
                         }
                     }
@@ -505,14 +519,10 @@ impl Solver {
                             continue;
                         }
                         let lj = w.local[j];
-                        let (hi, lo, shi, slo) = if li > lj {
-                            (li, lj, si, sj)
-                        } else {
-                            (lj, li, sj, si)
-                        };
+                        let (shi, slo) = if li > lj { (si, sj) } else { (sj, si) };
                         for p in 0..2 {
                             for q in 0..2 {
-                                let ix = at(llt, hi, lo, p, q);
+                                let ix = at(llt, off[x], false, p, q);
                                 llt.values[ix] += kappa * shi * slo * nn[p] * nn[q];
                             }
                         }
