@@ -1,7 +1,8 @@
-//! A sparse Cholesky factor of a symmetric matrix of 3×3 blocks (faer,
+//! A sparse Cholesky factor of a symmetric matrix of `B`×`B` blocks (faer,
 //! simplicial, AMD ordering), its pattern and its solves: the Newton
-//! solver's `W + εI` (a block per contact) and the split's bed matrix
-//! `K = Gᵀ G` (a block per body).
+//! solver's `W + εI` (a 3×3 block per contact), the split's bed matrix
+//! `K = Gᵀ G` (a 3×3 block per body) and the projection's `W + κ JᵀJ` (a
+//! 2×2 block per body: positions only).
 
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
@@ -13,7 +14,7 @@ use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side};
 
 #[derive(Default)]
-pub(super) struct BlockLlt {
+pub(super) struct BlockLlt<const B: usize = 3> {
     col_ptr: Vec<usize>,
     row_idx: Vec<usize>,
     /// The lower triangle's values, in the pattern's order (`blocks` says
@@ -21,8 +22,8 @@ pub(super) struct BlockLlt {
     pub(super) values: Vec<f64>,
     /// Per block of the lower triangle, sorted by column block then row
     /// block: `(row block, column block, first value index of each of its
-    /// three columns)`. A diagonal block holds its lower triangle only.
-    pub(super) blocks: Vec<(u32, u32, [usize; 3])>,
+    /// `B` columns)`. A diagonal block holds its lower triangle only.
+    pub(super) blocks: Vec<(u32, u32, [usize; B])>,
     symbolic: Option<SymbolicCholesky<usize>>,
     l_values: Vec<f64>,
     mem: Option<MemBuffer>,
@@ -31,7 +32,7 @@ pub(super) struct BlockLlt {
     mem_cols: usize,
 }
 
-impl BlockLlt {
+impl<const B: usize> BlockLlt<B> {
     /// Whether a symbolic analysis exists.
     pub(super) fn analysed(&self) -> bool {
         self.symbolic.is_some()
@@ -48,7 +49,7 @@ impl BlockLlt {
         pairs.sort_unstable_by_key(|&(k, l)| (l, k));
         pairs.dedup();
         if self.symbolic.is_some()
-            && self.col_ptr.len() == 3 * n + 1
+            && self.col_ptr.len() == B * n + 1
             && self.blocks.len() == pairs.len()
             && self
                 .blocks
@@ -64,20 +65,20 @@ impl BlockLlt {
         self.row_idx.clear();
         self.blocks.clear();
         self.blocks
-            .extend(pairs.iter().map(|&(k, l)| (k, l, [0usize; 3])));
+            .extend(pairs.iter().map(|&(k, l)| (k, l, [0usize; B])));
         let mut b0 = 0;
         for l in 0..n {
             let mut b1 = b0;
             while b1 < self.blocks.len() && self.blocks[b1].1 as usize == l {
                 b1 += 1;
             }
-            for q in 0..3 {
+            for q in 0..B {
                 self.col_ptr.push(self.row_idx.len());
                 for b in &mut self.blocks[b0..b1] {
                     let k = b.0 as usize;
                     b.2[q] = self.row_idx.len();
                     let p0 = if k == l { q } else { 0 };
-                    self.row_idx.extend((p0..3).map(|p| 3 * k + p));
+                    self.row_idx.extend((p0..B).map(|p| B * k + p));
                 }
             }
             b0 = b1;
@@ -86,7 +87,7 @@ impl BlockLlt {
         self.values.clear();
         self.values.resize(self.row_idx.len(), 0.0);
         let sym =
-            SymbolicSparseColMatRef::new_checked(3 * n, 3 * n, &self.col_ptr, None, &self.row_idx);
+            SymbolicSparseColMatRef::new_checked(B * n, B * n, &self.col_ptr, None, &self.row_idx);
         let symbolic = factorize_symbolic_cholesky(
             sym,
             Side::Lower,

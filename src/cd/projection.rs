@@ -468,7 +468,7 @@ impl Solver {
         let start: Vec<DVec2> = w.bodies.iter().map(|&i| bed.pos[i]).collect();
         // Each body's diagonal block in the pattern, and each row's block
         // between its two bodies (found once, not per entry).
-        let find = |llt: &BlockLlt, k: u32, l: u32| llt.block(k, l).expect("in the pattern");
+        let find = |llt: &BlockLlt<2>, k: u32, l: u32| llt.block(k, l).expect("in the pattern");
         let diag: Vec<usize> = (0..nb as u32).map(|l| find(&w.llt, l, l)).collect();
         let off: Vec<usize> = rows
             .iter()
@@ -485,16 +485,16 @@ impl Solver {
         for _ in 0..PROJECTION_DAMPING_TRIES {
             let llt = &mut w.llt;
             llt.values.iter_mut().for_each(|x| *x = 0.0);
-            let mut rhs = vec![0.0; 3 * nb];
+            let mut rhs = vec![0.0; 2 * nb];
             // The value index of entry (p, q) of block `b` (a diagonal
             // block holds its lower triangle only).
-            let at = |llt: &BlockLlt, b: usize, diagonal: bool, p: usize, q: usize| {
+            let at = |llt: &BlockLlt<2>, b: usize, diagonal: bool, p: usize, q: usize| {
                 let p0 = if diagonal { q } else { 0 };
                 llt.blocks[b].2[q] + (p - p0)
             };
             for (l, &i) in w.bodies.iter().enumerate() {
                 let m = mass(i) * (1.0 + mu);
-                for q in 0..3 {
+                for q in 0..2 {
                     let ix = at(llt, diag[l], true, q, q);
                     llt.values[ix] += m;
                 }
@@ -508,7 +508,7 @@ impl Solver {
                     }
                     let li = w.local[i];
                     for p in 0..2 {
-                        rhs[3 * li as usize + p] -= kappa * si * nn[p] * gap;
+                        rhs[2 * li as usize + p] -= kappa * si * nn[p] * gap;
                         for q in 0..=p {
                             let ix = at(llt, diag[li as usize], true, p, q);
                             llt.values[ix] += kappa * nn[p] * nn[q];
@@ -534,11 +534,11 @@ impl Solver {
             }
             llt.solve_columns(&mut rhs, 1);
             let largest = (0..nb)
-                .map(|l| DVec2::new(rhs[3 * l], rhs[3 * l + 1]).length())
+                .map(|l| DVec2::new(rhs[2 * l], rhs[2 * l + 1]).length())
                 .fold(0.0, f64::max);
             if largest <= trust {
                 for (l, &i) in w.bodies.iter().enumerate() {
-                    bed.pos[i] = start[l] + DVec2::new(rhs[3 * l], rhs[3 * l + 1]);
+                    bed.pos[i] = start[l] + DVec2::new(rhs[2 * l], rhs[2 * l + 1]);
                 }
                 return true;
             }
@@ -564,7 +564,8 @@ const APART: u8 = 2;
 pub(super) struct Direct {
     local: Vec<u32>,
     bodies: Vec<usize>,
-    llt: BlockLlt,
+    /// Positions only: a 2×2 block per body.
+    llt: BlockLlt<2>,
 }
 
 /// What the gap projection did: its largest correction (m), the potential
