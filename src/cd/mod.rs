@@ -106,13 +106,13 @@ pub fn krylov_by_default(mu_r: f64) -> bool {
 /// the scene does not say: where the rolling law is weak, `μr < tan 12.5°`
 /// (free rolling included). Measured (`docs/bench/projection/run.sh BIN
 /// summary` tabulates the committed runs: 150 disks, 16 d, eight paired
-/// seeds; unconverged steps with the phase against the sweeps alone): 25
+/// seeds; unconverged steps with the phase against the sweeps alone): 39
 /// against 1160 at 10°, where the sweeps jam two seeds of eight (335 and
-/// 816), and 85 on five seeds against 2008 on one at θc = 0; from 15° up
-/// no better (15°: 18 against 3, 25°: 6 against 32, 50°: 4 against 0,
-/// 70°: 34 against 30; 1000 disks at 40°, seeds 4–11: 345 against 233),
-/// and on the small beds 1.2–3.7× the wall time. 12.5° is the midpoint of
-/// the last angle where it wins and the first where it does not.
+/// 816), and 19 against 2008 on seed 0 at θc = 0 (12–84 on four more
+/// seeds with the phase); from 15° up no better (15°: 17 against 3, 25°: 7
+/// against 32, 50°: 2 against 0, 70°: 34 against 30; 1000 disks at 40°,
+/// seeds 4–11: 427 against 233). 12.5° is the midpoint of the last angle
+/// where it wins and the first where it does not.
 pub fn projection_direct_by_default(mu_r: f64) -> bool {
     mu_r < 12.5f64.to_radians().tan()
 }

@@ -8,11 +8,14 @@
 # the 1600-disk θc = 0 hard case with the direct phase
 # (hard-case-theta0-1600-direct.json). About two CPU-hours in all (the
 # sweeps alone at θc = 0 take minutes a run, the hard case 15 minutes).
-# The 150-disk runs alone: `docs/bench/projection/run.sh BIN small`.
+# The 150-disk runs alone: `docs/bench/projection/run.sh BIN small`; the
+# direct variant alone (every `direct-*` file and the hard case, for a
+# change of the direct phase that leaves the sweeps as they were):
+# `docs/bench/projection/run.sh BIN direct`.
 # `docs/bench/projection/run.sh BIN summary` runs nothing and prints, per
 # variant, angle and size, the unconverged steps of each seed, their sum
 # and the summed wall time, from the files here.
-# Usage: docs/bench/projection/run.sh [path/to/granrec [small|summary]]
+# Usage: docs/bench/projection/run.sh [path/to/granrec [small|direct|summary]]
 set -euo pipefail
 cd "$(dirname "$0")/../../.."
 bin="${1:-${CARGO_TARGET_DIR:-target}/release/granrec}"
@@ -53,7 +56,11 @@ if [ "${2:-}" = small ]; then
   done
   exit 0
 fi
-for v in direct sweeps; do
+variants="direct sweeps"
+if [ "${2:-}" = direct ]; then
+  variants=direct
+fi
+for v in $variants; do
   run $v 0 0 150 16
   for t in 10 15 20 25 30 50 70; do
     for s in 1 2 3 4 5 6 7 8; do run $v $t $s 150 16; done
