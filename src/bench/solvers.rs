@@ -27,7 +27,7 @@
 //! bench, or a file that is not its) is refused before any run. `--render`
 //! runs nothing and only writes the page from the CSV's rows.
 
-use super::timed;
+use super::{median, timed};
 use crate::cd::SolverKind;
 use crate::output::{Csv, Sink};
 use crate::scene::{Method, Scene};
@@ -278,7 +278,7 @@ pub fn run(suite: Suite, render: bool, out: &Path, progress: bool) -> Result<[Pa
                     seed.to_string(),
                     name.to_string(),
                 ];
-                if !rows.iter().any(|r| r[..KEY] == key[..]) {
+                if !render && !rows.iter().any(|r| r[..KEY] == key[..]) {
                     todo.push(Run {
                         particles: g.particles,
                         width_d: g.width_d,
@@ -291,9 +291,6 @@ pub fn run(suite: Suite, render: bool, out: &Path, progress: bool) -> Result<[Pa
                 }
             }
         }
-    }
-    if render {
-        todo.clear();
     }
     let bar = crate::progress::bar(todo.len() as u64, "runs", progress);
     for run in todo {
@@ -308,18 +305,6 @@ pub fn run(suite: Suite, render: bool, out: &Path, progress: bool) -> Result<[Pa
     bar.finish_and_clear();
     page.commit(markdown(&rows, suite)?.as_bytes())?;
     Ok([csv_path, md_path])
-}
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n == 0 {
-        f64::NAN
-    } else if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
 }
 
 /// The page: the runs' table with the per-step columns derived, the

@@ -515,7 +515,8 @@ impl Solver {
                         }
                     }
                     for &(j, sj) in &ends[e + 1..] {
-                        if jb == a || w.local[j] == u32::MAX || w.local[j] == li {
+                        // Two distinct bodies that both move (`off` says).
+                        if off[x] == usize::MAX {
                             continue;
                         }
                         let lj = w.local[j];
