@@ -3,8 +3,7 @@
 //! the first few steps that reach the sweep cap.
 //!   cargo run --release --example cd_conv -- [DISKS] [THETA_C] [WIDTH_D]
 //! Environment: RELAX (cd.relaxation).
-use granrec::cd;
-use granrec::observer::{CdStepView, CdSweepView, Observer};
+use granrec::observe::{CdStepView, CdSweepView, Observer};
 use granrec::scene::{Method, Scene};
 
 #[derive(Default)]
@@ -44,7 +43,7 @@ fn main() -> anyhow::Result<()> {
         s.cd.relaxation = f.parse()?;
     }
     let mut h = History::default();
-    cd::deposit(&s, &mut h)?;
+    granrec::deposition::cd::deposit(&s, &mut h)?;
     println!("pairs: 1 2 4 8 16 32 64 128 256 500");
     for (step, r) in &h.capped {
         let pick: Vec<String> = [0usize, 1, 3, 7, 15, 31, 63, 127, 255, 499]

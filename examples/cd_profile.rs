@@ -4,10 +4,9 @@
 //!   cargo run --release --example cd_profile -- [DISKS] [THETA_C] [WIDTH_D]
 //! Environment: SEED, TOL (cd.tolerance).
 use glam::DVec2;
-use granrec::bed::Bed;
-use granrec::cd;
-use granrec::observer::{CdStepView, Observer};
+use granrec::observe::{CdStepView, Observer};
 use granrec::scene::{Method, Scene};
+use granrec::world::bed::Bed;
 
 #[derive(Default)]
 struct Prof {
@@ -81,8 +80,8 @@ fn main() -> anyhow::Result<()> {
     }
     let t = std::time::Instant::now();
     let mut p = Prof::default();
-    let (bed, st, _) = cd::deposit(&s, &mut p)?;
-    let m = granrec::metrics::measure(
+    let (bed, st, _) = granrec::deposition::cd::deposit(&s, &mut p)?;
+    let m = granrec::analysis::metrics::measure(
         &bed,
         s.diameter(),
         granrec::deposition::metric_contact_tol(&s),

@@ -6,8 +6,9 @@
 //! `cargo run --release --example newton_trace -- [particles] [theta_c] [steps printed] [newton_max_iterations] [seed] [width_d] [newton|nlgs] [direct|sweeps]`
 //! (the last: the gap projection with its direct phase, or its sweeps
 //! alone; unset, the default for the angle: the phase below 12.5°).
-use granrec::cd::{NewtonIteration, SolverKind};
-use granrec::observer::{CdStepView, Observer};
+use granrec::cd::SolverKind;
+use granrec::observe::NewtonIteration;
+use granrec::observe::{CdStepView, Observer};
 use granrec::scene::{Method, Scene};
 
 struct Trace {

@@ -1,10 +1,10 @@
 //! Which CA packings are statically admissible under the CD contact laws
-//! (`granrec::statics`): over critical angles and seeds.
+//! (`granrec::analysis::statics`): over critical angles and seeds.
 //!   cargo run --release --example statics -- DISKS WIDTH_D SEEDS THETA_C...
+use granrec::analysis::statics::{Statics, check};
 use granrec::cd::CdParams;
 use granrec::deposition::deposit_ca;
 use granrec::scene::Scene;
-use granrec::statics::{Statics, check};
 
 fn main() -> anyhow::Result<()> {
     let a = std::env::args()

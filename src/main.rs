@@ -5,7 +5,7 @@ use clap::Parser;
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
-    let cli = match granrec::cli::Cli::try_parse() {
+    let cli = match granrec::app::cli::Cli::try_parse() {
         Ok(c) => c,
         Err(e) => {
             use clap::error::ErrorKind;
@@ -33,9 +33,9 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    match granrec::cli::main_with(cli) {
+    match granrec::app::cli::main_with(cli) {
         Ok(()) => ExitCode::SUCCESS,
-        Err(e) if e.is::<granrec::observer::Interrupted>() => {
+        Err(e) if e.is::<granrec::observe::Interrupted>() => {
             eprintln!("granrec: interrupted; the recording was closed cleanly");
             ExitCode::from(130)
         }

@@ -3,11 +3,11 @@
 mod common;
 use common::*;
 use glam::DVec2;
-use granrec::bed::{Bed, Other};
 use granrec::ca::{self, CaParams};
-use granrec::observer::{CaRule, Observer};
-use granrec::release::TieBreak;
+use granrec::observe::{CaRule, Observer};
 use granrec::scene::{Scene, SubstrateKind};
+use granrec::world::bed::{Bed, Other};
+use granrec::world::release::TieBreak;
 
 /// Records the rules a disk went through.
 #[derive(Default)]

@@ -5,9 +5,9 @@
 
 mod common;
 use common::*;
-use granrec::bed::Other;
 use granrec::deposition::deposit_ca;
 use granrec::scene::SubstrateKind;
+use granrec::world::bed::Other;
 use std::f64::consts::PI;
 
 fn check_bed(theta_c_deg: f64, seed: i64, substrate: SubstrateKind, width_d: f64) {

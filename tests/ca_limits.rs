@@ -3,12 +3,12 @@
 mod common;
 use common::*;
 use glam::DVec2;
-use granrec::bed::Bed;
+use granrec::analysis::metrics::Fabric;
 use granrec::ca::{self, CaParams};
 use granrec::deposition::{deposit_ca, run};
-use granrec::metrics::Fabric;
-use granrec::release::{ReleaseSequence, TieBreak};
 use granrec::scene::{Scene, SubstrateKind};
+use granrec::world::bed::Bed;
+use granrec::world::release::{ReleaseSequence, TieBreak};
 
 fn mean(v: &[f64]) -> f64 {
     v.iter().sum::<f64>() / v.len() as f64
@@ -122,7 +122,7 @@ fn sticking_on_isolated_disks_gives_the_exact_cosine_law() {
         let (i, _) = ca::deposit(&mut bed, 0, x, r, &params, &mut tie, &mut ()).unwrap();
         if bed.pos[i].y > 5.0 * d {
             let target = ((x / d - 2.0) / 4.0).round() as usize % 16;
-            let t = angle_on(&bed, i, granrec::bed::Other::Body(target), 0.0);
+            let t = angle_on(&bed, i, granrec::world::bed::Other::Body(target), 0.0);
             full.add(t);
             half.add(t.abs());
             n += 1;
@@ -175,7 +175,7 @@ fn one_release_sequence_per_seed_whatever_the_angle() {
     // The paper's Fig. 5 protocol: CA and CD of one seed see the same sequence.
     // The release abscissae must not depend on θc (tie-breaks use their own stream).
     struct Xs(Vec<f64>);
-    impl granrec::observer::Observer for Xs {
+    impl granrec::observe::Observer for Xs {
         fn disk_released(&mut self, _i: usize, at: DVec2) {
             self.0.push(at.x);
         }

@@ -4,11 +4,11 @@
 mod common;
 use common::assert_cd_end_state;
 use glam::DVec2;
-use granrec::bed::Bed;
 use granrec::cd::{CdStats, Solver, SolverKind, settle};
 use granrec::deposition::run;
-use granrec::observer::{CdStepView, Observer};
+use granrec::observe::{CdStepView, Observer};
 use granrec::scene::{Method, Scene, SubstrateKind};
+use granrec::world::bed::Bed;
 
 fn assert_final_state(what: &str, out: &granrec::deposition::RunOutput, s: &Scene) {
     assert_cd_end_state(what, out, s, 1e-2);
@@ -119,10 +119,10 @@ impl Observer for Trace {
                 .map(|c| {
                     let a = c.a;
                     let (vb, wb, rb) = match c.b {
-                        granrec::bed::Other::Body(j) => {
+                        granrec::world::bed::Other::Body(j) => {
                             (v.velocities[j], v.omegas[j], bed.radius[j])
                         }
-                        granrec::bed::Other::Floor => (DVec2::ZERO, 0.0, 0.0),
+                        granrec::world::bed::Other::Floor => (DVec2::ZERO, 0.0, 0.0),
                     };
                     let t = DVec2::new(c.normal.y, -c.normal.x);
                     let dv = v.velocities[a] - vb;
@@ -302,9 +302,10 @@ fn cd_is_denser_than_ca_with_the_largest_gap_at_intermediate_angles() {
                 if method == Method::CaRelax && tc == 85.0 {
                     let (bed, _) = granrec::deposition::deposit_ca(&s, &mut ()).unwrap();
                     let law = granrec::cd::CdParams::from_scene(&s).law;
-                    let verdict = granrec::statics::check(&bed, &law, 1e-9 * s.diameter());
+                    let verdict =
+                        granrec::analysis::statics::check(&bed, &law, 1e-9 * s.diameter());
                     at_85.push((
-                        verdict.unwrap() == granrec::statics::Statics::Admissible,
+                        verdict.unwrap() == granrec::analysis::statics::Statics::Admissible,
                         out.relax.unwrap().max_displacement_d,
                     ));
                 }

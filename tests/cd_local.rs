@@ -4,9 +4,9 @@
 mod common;
 
 use glam::DVec2;
-use granrec::bed::Bed;
 use granrec::cd::{CdStats, Solver, settle};
 use granrec::scene::{Method, Scene, SubstrateKind};
+use granrec::world::bed::Bed;
 
 fn scene(theta_c_deg: f64) -> Scene {
     let mut s = Scene::default();
@@ -285,11 +285,11 @@ struct Worst {
     capped: u64,
 }
 
-impl granrec::observer::Observer for Worst {
+impl granrec::observe::Observer for Worst {
     fn wants_cd_contacts(&self) -> bool {
         true
     }
-    fn cd_step(&mut self, v: &granrec::observer::CdStepView) {
+    fn cd_step(&mut self, v: &granrec::observe::CdStepView) {
         self.capped += u64::from(!v.converged);
         for c in v.contacts {
             self.overlap = self.overlap.max(-c.gap);

@@ -10,9 +10,9 @@
 mod common;
 
 use glam::DVec2;
-use granrec::bed::Bed;
 use granrec::cd::{CdStats, Solver, SolverKind, settle};
 use granrec::scene::{Method, Scene, SubstrateKind};
+use granrec::world::bed::Bed;
 
 fn scene(theta_c_deg: f64) -> Scene {
     let mut s = Scene::default();
@@ -31,8 +31,8 @@ struct PerStep {
     most: u32,
 }
 
-impl granrec::observer::Observer for PerStep {
-    fn cd_newton_iteration(&mut self, step: u64, _: &granrec::cd::NewtonIteration) {
+impl granrec::observe::Observer for PerStep {
+    fn cd_newton_iteration(&mut self, step: u64, _: &granrec::observe::NewtonIteration) {
         if self.current.0 != step {
             self.current = (step, 0);
         }
@@ -327,11 +327,11 @@ fn the_split_keeps_every_law_and_the_packing_at_forty_degrees() {
 /// was one the split solved.
 #[derive(Default)]
 struct Steps {
-    contacts: Vec<Vec<granrec::observer::CdContactView>>,
+    contacts: Vec<Vec<granrec::observe::CdContactView>>,
 }
 
-impl granrec::observer::Observer for Steps {
-    fn cd_step(&mut self, view: &granrec::observer::CdStepView) {
+impl granrec::observe::Observer for Steps {
+    fn cd_step(&mut self, view: &granrec::observe::CdStepView) {
         self.contacts.push(view.contacts.to_vec());
     }
     fn wants_cd_contacts(&self) -> bool {
@@ -373,7 +373,7 @@ fn a_disk_landing_on_a_held_disk_is_carried_by_the_least_norm_correction() {
         (bed.pos[2] - start).length() / d
     );
     // The pocket's impulses just before disk 2 touched, and at the end.
-    let pocket = |cs: &[granrec::observer::CdContactView]| -> Vec<(glam::DVec2, f64)> {
+    let pocket = |cs: &[granrec::observe::CdContactView]| -> Vec<(glam::DVec2, f64)> {
         let mut p: Vec<_> = cs
             .iter()
             .filter(|c| c.a == 2 && c.rn > 0.0)

@@ -27,9 +27,9 @@
 mod common;
 
 use glam::DVec2;
-use granrec::bed::Other;
 use granrec::cd::{CdStats, Solver, SolverKind, settle};
 use granrec::scene::{Method, Scene, SubstrateKind};
+use granrec::world::bed::Other;
 
 const SPIN: f64 = 40.0;
 const GAP_D: f64 = 0.01;
@@ -330,7 +330,7 @@ fn with_no_sliding_no_status_of_the_step_satisfies_the_laws() {
 }
 
 /// The hand-built step as a bed: A free at (8, 3) d, F and G fixed.
-fn bed_and_solver(s: &Scene) -> (granrec::bed::Bed, Solver) {
+fn bed_and_solver(s: &Scene) -> (granrec::world::bed::Bed, Solver) {
     let [n1, n2] = normals();
     let a = DVec2::new(8.0, 3.0);
     let f = a - n1;

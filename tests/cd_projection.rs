@@ -11,9 +11,9 @@
 mod common;
 
 use glam::DVec2;
-use granrec::bed::Bed;
 use granrec::cd::{Solver, SolverKind, StepStats};
 use granrec::scene::{Method, Scene, SubstrateKind};
+use granrec::world::bed::Bed;
 
 fn scene(width_d: f64) -> Scene {
     let mut s = Scene::default();

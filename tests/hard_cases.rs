@@ -9,11 +9,11 @@
 mod common;
 use common::assert_cd_end_state;
 use glam::DVec2;
-use granrec::bed::{Bed, Other};
 use granrec::cd::{CdStats, Solver, SolverKind, settle};
 use granrec::deposition::run;
-use granrec::observer::{CdStepView, Observer};
+use granrec::observe::{CdStepView, Observer};
 use granrec::scene::{Method, Scene, SubstrateKind};
+use granrec::world::bed::{Bed, Other};
 
 const H: f64 = 0.866_025_403_784_438_6; // √3/2
 

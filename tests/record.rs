@@ -323,7 +323,7 @@ fn a_comparison_records_both_methods_as_their_headless_runs() {
     };
     let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     let runs =
-        granrec::compare::run(&s, &[Method::Ca, Method::Cd], &args, None, true, stop).unwrap();
+        granrec::app::compare::run(&s, &[Method::Ca, Method::Cd], &args, None, true, stop).unwrap();
     let (rows, timelines) = read_back(&path);
     assert!(timelines.iter().any(|t| t == "particle"), "{timelines:?}");
     for (scene, out) in &runs {
@@ -336,10 +336,10 @@ fn a_comparison_records_both_methods_as_their_headless_runs() {
             "{m}"
         );
         assert!(!rows.contains_key("world/bed"), "an unprefixed entity");
-        let headless = run(scene, &mut ()).unwrap();
-        let strip = |o: &granrec::deposition::RunOutput| {
+        let headless = granrec::app::report::Report::from(run(scene, &mut ()).unwrap());
+        let strip = |o: &granrec::app::report::Report| {
             let mut v: serde_json::Value =
-                serde_json::from_str(&granrec::report::to_json(scene, o)).unwrap();
+                serde_json::from_str(&granrec::app::report::to_json(scene, o)).unwrap();
             let o = v.as_object_mut().unwrap();
             o.remove("wall_s");
             o.remove("recording");

@@ -14,7 +14,7 @@
 //! prints the new values; paste them into `HASHES` and say why in the commit.
 
 use granrec::deposition::run;
-use granrec::observer::{CdStepView, Observer};
+use granrec::observe::{CdStepView, Observer};
 use granrec::scene::Scene;
 use sha2::{Digest, Sha256};
 

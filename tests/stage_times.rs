@@ -15,16 +15,17 @@ fn stage_times_are_off_by_default_and_add_up_when_on() {
     s.theta_c_deg = 40.0;
     for solver in [SolverKind::Nlgs, SolverKind::Newton] {
         s.cd.solver = solver;
-        granrec::clock::time_stages(false);
+        granrec::observe::clock::time_stages(false);
         let off = granrec::deposition::run(&s, &mut ()).unwrap();
         assert_eq!(
             off.cd.as_ref().unwrap().stage_cpu_s,
             StageTimes::default(),
             "{solver:?}"
         );
-        granrec::clock::time_stages(true);
-        let (on, cpu) = granrec::bench::timed(|| granrec::deposition::run(&s, &mut ()).unwrap());
-        granrec::clock::time_stages(false);
+        granrec::observe::clock::time_stages(true);
+        let (on, cpu) =
+            granrec::app::bench::timed(|| granrec::deposition::run(&s, &mut ()).unwrap());
+        granrec::observe::clock::time_stages(false);
         let st = on.cd.as_ref().unwrap().stage_cpu_s;
         // Every stage time is a difference of one thread's clock: none is
         // negative beyond rounding, and together they are at most the run's.

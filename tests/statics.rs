@@ -1,13 +1,13 @@
-//! Static admissibility (`granrec::statics`) against hand-solved cases, and
+//! Static admissibility (`granrec::analysis::statics`) against hand-solved cases, and
 //! what it says of CA packings: where the CD–CA gap at high θc is demanded by
 //! the contact laws and where it could only be a solver's error.
 
 use glam::DVec2;
-use granrec::bed::Bed;
+use granrec::analysis::statics::{Statics, check};
 use granrec::cd::CdParams;
 use granrec::deposition::{deposit_ca, run};
 use granrec::scene::{Method, Scene, SubstrateKind};
-use granrec::statics::{Statics, check};
+use granrec::world::bed::Bed;
 
 fn scene(theta_c_deg: f64) -> Scene {
     let mut s = Scene::default();

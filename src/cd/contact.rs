@@ -3,8 +3,8 @@
 //! body velocities reach a contact.
 
 use super::law::Delassus;
-use crate::bed::Other;
-use crate::observer::{CdContactView, ContactStatus};
+use crate::observe::{CdContactView, ContactStatus};
+use crate::world::bed::Other;
 use glam::DVec2;
 
 /// A contact of disk `a` on body `b` (a disk or the floor), normal `n` from

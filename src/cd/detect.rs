@@ -4,8 +4,8 @@
 use super::Solver;
 use super::contact::Contact;
 use super::law::Delassus;
-use crate::bed::{Bed, Other};
-use crate::observer::ContactStatus;
+use crate::observe::ContactStatus;
+use crate::world::bed::{Bed, Other};
 use glam::DVec2;
 impl Solver {
     pub(super) fn detect(&mut self, bed: &Bed) {

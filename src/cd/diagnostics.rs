@@ -3,8 +3,8 @@
 
 use super::Solver;
 use super::law::{self};
-use crate::bed::{Bed, Other};
-use crate::observer::CdContactView;
+use crate::observe::CdContactView;
+use crate::world::bed::{Bed, Other};
 use glam::DVec2;
 use serde::{Deserialize, Serialize};
 /// Thread CPU time of a step's stages, or of a run's (s): where a solver
@@ -324,7 +324,10 @@ impl Solver {
         }
         self.views.extend(self.contacts.iter().map(|c| {
             let p = bed.pos[c.a as usize] - c.n * (c.ra + 0.5 * c.gap);
-            c.view(DVec2::new(crate::geometry::wrap_x(p.x, bed.width), p.y))
+            c.view(DVec2::new(
+                crate::world::geometry::wrap_x(p.x, bed.width),
+                p.y,
+            ))
         }));
     }
 

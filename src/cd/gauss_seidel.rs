@@ -4,8 +4,8 @@
 use super::contact::{Contact, push_impulse};
 use super::law::{self, Local};
 use super::{Norm, Solver};
-use crate::bed::Other;
-use crate::observer::{CdSweepView, ContactStatus, Observer};
+use crate::observe::{CdSweepView, ContactStatus, Observer};
+use crate::world::bed::Other;
 use glam::DVec2;
 /// A copy of the solver's iterate: velocities and contact impulses.
 #[derive(Default)]

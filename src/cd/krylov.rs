@@ -20,7 +20,7 @@
 //! the normal impulse inside the step was tried and cost more (docs/physics.md).
 
 use super::{Contact, Solver};
-use crate::observer::ContactStatus;
+use crate::observe::ContactStatus;
 use glam::DVec2;
 
 /// Which rows of a contact are unknowns (normal, tangential, rolling).

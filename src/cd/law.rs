@@ -19,7 +19,7 @@
 //!    the one whose KKT conditions hold: an exact solution, not an iterative
 //!    projection.
 
-use crate::observer::ContactStatus;
+use crate::observe::ContactStatus;
 
 /// The Delassus block `W` (symmetric; `W_nt = W_nr = 0` for disks).
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -35,7 +35,6 @@
 
 mod block_llt;
 mod contact;
-mod deposit;
 mod detect;
 mod diagnostics;
 mod gauss_seidel;
@@ -44,54 +43,24 @@ pub mod law;
 mod neighbours;
 mod newton;
 mod projection;
+mod settle;
 mod split;
 mod step;
 
-pub use deposit::{REST_STEPS, at_rest, deposit, relax, settle, settle_until};
+pub use crate::scene::{Norm, SolverKind};
 pub use diagnostics::{CdStats, StageTimes, StepStats};
-pub use newton::{NewtonIteration, NewtonReport};
+pub use newton::NewtonReport;
+pub use settle::{REST_STEPS, at_rest, settle, settle_until};
 
 use contact::{Contact, local_velocity, push_impulse};
 use gauss_seidel::Snapshot;
 
-use crate::bed::Bed;
-use crate::observer::{CdContactView, ContactStatus};
-use crate::release::TieBreak;
+use crate::observe::{CdContactView, ContactStatus};
 use crate::scene::Scene;
+use crate::world::bed::Bed;
+use crate::world::release::TieBreak;
 use glam::DVec2;
 use law::Law;
-use serde::{Deserialize, Serialize};
-
-/// Which normalised change between sweeps ends the Gauss–Seidel loop.
-///
-/// The change measured is that of the body velocities over one sweep
-/// (`|Δv| + r|Δω|`, in units of `g dt`), not of the impulses: in a
-/// hyperstatic packing without sliding the impulses are not unique, and
-/// Gauss–Seidel drifts slowly along the indeterminate (self-stress)
-/// directions, which move no body. An impulse criterion then never converges
-/// (measured: a 40-disk bed stalling at 1e-3 for 200 sweeps) although the
-/// motion, and the static balance, already are.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Norm {
-    /// Largest change over the bodies.
-    Max,
-    /// Quadratic mean of the changes over the bodies that have contacts.
-    Quad,
-}
-
-/// Which algorithm solves the step problem (`cd.solver`). Both solve the same
-/// Moreau–Jean step: the same laws, time step, barrier and targets.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum SolverKind {
-    /// Exact quiescence check, then the active-set Newton method on the
-    /// whole step (`newton.rs`), with Gauss–Seidel as its counted fallback.
-    Newton,
-    /// Nonlinear Gauss–Seidel with its conjugate-gradient steps: the
-    /// paper's method, kept to compare against.
-    Nlgs,
-}
 
 /// Whether the conjugate-gradient steps are on when the scene does not say:
 /// from rolling friction `tan 70°` up. Measured (`granrec bench`, "CD

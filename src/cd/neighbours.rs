@@ -16,7 +16,7 @@
 //! (`Bed::pair_gap`), so the contacts are the ones a full query would find,
 //! to the last bit.
 
-use crate::bed::{Bed, Other};
+use crate::world::bed::{Bed, Other};
 use glam::DVec2;
 
 #[derive(Default)]

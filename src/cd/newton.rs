@@ -56,12 +56,13 @@
 mod lowrank;
 
 use super::block_llt::BlockLlt;
+use crate::observe::NewtonIteration;
 
 use super::{Contact, Snapshot, Solver, StepStats, law::Law};
-use crate::bed::Other;
-use crate::clock::stage_seconds;
-use crate::observer::ContactStatus;
-use crate::observer::Observer;
+use crate::observe::ContactStatus;
+use crate::observe::Observer;
+use crate::observe::clock::stage_seconds;
+use crate::world::bed::Other;
 
 /// Status of one row of a contact.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -78,23 +79,6 @@ pub(super) enum Row {
 /// A contact's Jacobian rows (normal, tangential, rolling × r) on one body,
 /// columns (vx, vy, ω).
 type Jac = [[f64; 3]; 3];
-
-/// What one iteration (one linear solve) did, for observers and statistics.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct NewtonIteration {
-    pub iteration: u32,
-    /// Rows whose status changed after the solve (blocked or released).
-    pub status_changes: u32,
-    /// Largest residual of the `Eq` rows' equations after the solve (g·dt).
-    pub residual: f64,
-    /// Fraction of the solve's step that was taken (the ratio test).
-    pub step_length: f64,
-    /// Rows at a bound.
-    pub bound_rows: u32,
-    /// Whether this iteration ended a subproblem and moved the proximal
-    /// centre and the bounds (an outer iteration).
-    pub outer: bool,
-}
 
 /// Outcome of a Newton solve of one step.
 #[derive(Clone, Copy, Debug, Default)]

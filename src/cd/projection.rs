@@ -5,8 +5,8 @@
 
 use super::block_llt::BlockLlt;
 use super::{Solver, SolverKind};
-use crate::bed::{Bed, Other};
-use crate::observer::ContactStatus;
+use crate::observe::ContactStatus;
+use crate::world::bed::{Bed, Other};
 use glam::DVec2;
 
 impl Solver {

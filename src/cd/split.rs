@@ -45,9 +45,9 @@ mod bed;
 use super::contact::Contact;
 use super::law::Delassus;
 use super::{Snapshot, Solver, StepStats};
-use crate::bed::Other;
-use crate::clock::stage_seconds;
-use crate::observer::Observer;
+use crate::observe::Observer;
+use crate::observe::clock::stage_seconds;
+use crate::world::bed::Other;
 use bed::BedFactor;
 
 const NONE: usize = usize::MAX;

@@ -4,9 +4,9 @@
 use super::diagnostics::StepStats;
 use super::projection::Projected;
 use super::{Solver, SolverKind};
-use crate::bed::Bed;
-use crate::clock::stage_seconds;
-use crate::observer::{CdStepView, Observer};
+use crate::observe::clock::stage_seconds;
+use crate::observe::{CdStepView, Observer};
+use crate::world::bed::Bed;
 use glam::DVec2;
 impl Solver {
     /// Advances the bed by one time step.

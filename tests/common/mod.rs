@@ -1,8 +1,8 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
-use granrec::bed::{Bed, Other};
 use granrec::scene::{Method, Scene};
+use granrec::world::bed::{Bed, Other};
 use std::path::PathBuf;
 use std::process::{Command, Output};
 

@@ -519,9 +519,9 @@ impl Newton {
 #[cfg(test)]
 mod tests {
     use super::super::{Newton, Row, SolveParams};
-    use crate::bed::Bed;
     use crate::cd::{NewtonReport, Solver};
     use crate::scene::{Method, Scene, SubstrateKind};
+    use crate::world::bed::Bed;
 
     /// A triangular pile on the floor (rows of 8, 7, 6 disks in contact),
     /// and the Newton workspace of its first step, factorized.

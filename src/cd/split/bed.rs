@@ -6,7 +6,7 @@ use super::super::block_llt::BlockLlt;
 use super::super::contact::Contact;
 use super::super::{Solver, StepStats};
 use super::{NONE, Split};
-use crate::bed::Other;
+use crate::world::bed::Other;
 
 /// Corrections of the bed, each after dropping or tying the contacts the
 /// last made inadmissible, before the split gives up on a step.

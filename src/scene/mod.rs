@@ -112,6 +112,37 @@ pub struct Effects {
 }
 
 /// Contact-dynamics solver parameters (paper §II C); see `docs/physics.md`.
+/// Which normalised change between sweeps ends the Gauss–Seidel loop.
+///
+/// The change measured is that of the body velocities over one sweep
+/// (`|Δv| + r|Δω|`, in units of `g dt`), not of the impulses: in a
+/// hyperstatic packing without sliding the impulses are not unique, and
+/// Gauss–Seidel drifts slowly along the indeterminate (self-stress)
+/// directions, which move no body. An impulse criterion then never converges
+/// (measured: a 40-disk bed stalling at 1e-3 for 200 sweeps) although the
+/// motion, and the static balance, already are.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Norm {
+    /// Largest change over the bodies.
+    Max,
+    /// Quadratic mean of the changes over the bodies that have contacts.
+    Quad,
+}
+
+/// Which algorithm solves the step problem (`cd.solver`). Both solve the same
+/// Moreau–Jean step: the same laws, time step, barrier and targets.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SolverKind {
+    /// Exact quiescence check, then the active-set Newton method on the
+    /// whole step (`cd/newton/`), with Gauss–Seidel as its counted fallback.
+    Newton,
+    /// Nonlinear Gauss–Seidel with its conjugate-gradient steps: the
+    /// paper's method, kept to compare against.
+    Nlgs,
+}
+
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct CdSpec {
@@ -125,7 +156,7 @@ pub struct CdSpec {
     /// a pair of sweeps, in units of g·dt (see docs/physics.md for why 1e-5).
     pub tolerance: f64,
     /// Which norm of the impulse change the tolerance applies to.
-    pub norm: crate::cd::Norm,
+    pub norm: Norm,
     /// Largest number of Gauss–Seidel sweeps in one time step.
     pub max_sweeps: i64,
     /// Gauss–Seidel relaxation ω in (0, 1]: each local solve moves the
@@ -155,7 +186,7 @@ pub struct CdSpec {
     /// `nlgs` as the default, and its CD records are refused
     /// (`sweep::read_results`).
     #[serde(skip_serializing_if = "is_newton")]
-    pub solver: crate::cd::SolverKind,
+    pub solver: SolverKind,
     /// Newton: largest law residual of a solved step, in g·dt.
     #[serde(skip_serializing_if = "is_default_law_tolerance")]
     pub law_tolerance: f64,
@@ -190,8 +221,8 @@ fn is_true(b: &bool) -> bool {
 const DEFAULT_LAW_TOLERANCE: f64 = 1e-7;
 const DEFAULT_REGULARIZATION: f64 = 1e-8;
 const DEFAULT_NEWTON_MAX_ITERATIONS: i64 = 40;
-fn is_newton(s: &crate::cd::SolverKind) -> bool {
-    *s == crate::cd::SolverKind::Newton
+fn is_newton(s: &SolverKind) -> bool {
+    *s == SolverKind::Newton
 }
 fn is_default_law_tolerance(x: &f64) -> bool {
     *x == DEFAULT_LAW_TOLERANCE
@@ -267,13 +298,13 @@ impl Default for CdSpec {
             gravity: 100.0,
             vmax: 0.3,
             tolerance: 1e-5,
-            norm: crate::cd::Norm::Max,
+            norm: Norm::Max,
             max_sweeps: 1000,
             relaxation: 0.8,
             shuffle: false,
             alert_d: 0.1,
             krylov: None,
-            solver: crate::cd::SolverKind::Newton,
+            solver: SolverKind::Newton,
             law_tolerance: DEFAULT_LAW_TOLERANCE,
             regularization: DEFAULT_REGULARIZATION,
             newton_max_iterations: DEFAULT_NEWTON_MAX_ITERATIONS,

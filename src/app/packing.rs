@@ -8,11 +8,11 @@
 //! shortest exact form, so a packing read back is the packing written, bit
 //! for bit.
 
-use crate::bed::{Bed, Other};
-use crate::grid::Grid;
-use crate::observer::{CdContactView, ContactStatus};
-use crate::output::Csv;
+use crate::app::output::Csv;
+use crate::observe::{CdContactView, ContactStatus};
 use crate::scene::{Scene, SubstrateKind};
+use crate::world::bed::{Bed, Other};
+use crate::world::grid::Grid;
 use anyhow::{Context, Result, bail};
 use glam::DVec2;
 use std::path::Path;

@@ -2,22 +2,19 @@
 //! source line → the method's solver → metrics. One function per method, all
 //! generic over the observer.
 
-use crate::bed::Bed;
-use crate::ca::{self, CaParams};
-use crate::metrics::{self, Metrics};
-use crate::observer::{CdContactView, Observer};
-use crate::release::{ReleaseSequence, TieBreak};
+use crate::analysis::metrics::{self, Metrics};
+use crate::ca::CaParams;
+use crate::observe::{CdContactView, Observer};
 use crate::scene::{Method, Scene};
+use crate::world::bed::Bed;
 use anyhow::Result;
 use serde::Serialize;
-use std::time::Instant;
 
-/// Statistics of a CA deposition.
-#[derive(Clone, Debug, Default, Serialize)]
-pub struct CaStats {
-    /// Relaxation steps over the run (rule evaluations, including the final freeze).
-    pub steps: u64,
-}
+pub mod ca;
+pub mod cd;
+
+pub use ca::{CaStats, deposit_ca};
+use std::time::Instant;
 
 /// Everything a finished run produced.
 pub struct RunOutput {
@@ -32,11 +29,6 @@ pub struct RunOutput {
     /// ca-relax: the CA packing's metrics before relaxation, and how far the
     /// disks moved.
     pub relax: Option<Relaxation>,
-    /// Filled in by the command line when the run was recorded.
-    pub recording: Option<crate::report::RecordingInfo>,
-    /// Filled in by the command line with `--statics`: whether the packing
-    /// admits static contact forces under the CD laws (`crate::statics`).
-    pub statics: Option<crate::statics::Statics>,
 }
 
 /// What CD relaxation did to a CA packing (Fig. 5b).
@@ -58,33 +50,13 @@ pub fn metric_contact_tol(scene: &Scene) -> f64 {
     }
 }
 
-/// Deposits the scene's disks by the CA model.
-pub fn deposit_ca<O: Observer>(scene: &Scene, obs: &mut O) -> Result<(Bed, CaStats)> {
-    let mut bed = Bed::new(scene);
-    obs.run_started(scene, &bed);
-    let params = CaParams::from_scene(scene);
-    let mut release = ReleaseSequence::new(scene.seed(), bed.width);
-    let mut tie = TieBreak::new(scene.seed());
-    let mut stats = CaStats::default();
-    let r = scene.radius();
-    for k in 0..scene.count() {
-        let x = release.next_x();
-        let (_, s) = ca::deposit(&mut bed, k, x, r, &params, &mut tie, obs)?;
-        stats.steps += s.steps as u64;
-        if obs.should_stop() {
-            return Err(crate::observer::Interrupted.into());
-        }
-    }
-    Ok((bed, stats))
-}
-
 /// Runs a validated scene with the given observer.
 pub fn run<O: Observer>(scene: &Scene, obs: &mut O) -> Result<RunOutput> {
     run_on(scene, None, obs)
 }
 
 /// Runs a validated scene; `ca-relax` relaxes the packing `input` (read by
-/// `crate::packing::read_csv`) instead of depositing one by CA. Only
+/// `crate::app::packing::read_csv`) instead of depositing one by CA. Only
 /// `ca-relax` takes one.
 pub fn run_on<O: Observer>(scene: &Scene, input: Option<Bed>, obs: &mut O) -> Result<RunOutput> {
     scene.validate()?;
@@ -99,7 +71,7 @@ pub fn run_on<O: Observer>(scene: &Scene, input: Option<Bed>, obs: &mut O) -> Re
             (bed, Some(s), None, Vec::new(), None)
         }
         Method::Cd => {
-            let (bed, s, c) = crate::cd::deposit(scene, obs)?;
+            let (bed, s, c) = crate::deposition::cd::deposit(scene, obs)?;
             (bed, None, Some(s), c, None)
         }
         Method::CaRelax => {
@@ -114,7 +86,7 @@ pub fn run_on<O: Observer>(scene: &Scene, input: Option<Bed>, obs: &mut O) -> Re
                 }
             };
             let before_bed = bed.clone();
-            let (cd, c) = crate::cd::relax(scene, &mut bed, obs)?;
+            let (cd, c) = crate::deposition::cd::relax(scene, &mut bed, obs)?;
             (bed, s, Some(cd), c, Some(before_bed))
         }
     };
@@ -142,7 +114,5 @@ pub fn run_on<O: Observer>(scene: &Scene, input: Option<Bed>, obs: &mut O) -> Re
         cd,
         contacts,
         relax,
-        recording: None,
-        statics: None,
     })
 }

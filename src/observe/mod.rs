@@ -6,9 +6,12 @@
 //! nothing (the pattern of ripgrep's `Sink` and rapier's `EventHandler`).
 //! The Rerun recorder is one implementation; tests use counting ones.
 
-use crate::bed::{Bed, Other};
+pub mod clock;
+
 use crate::scene::Scene;
+use crate::world::bed::{Bed, Other};
 use glam::DVec2;
+use serde::Serialize;
 
 /// What decided one CA relaxation step (SPEC, critical-angle model).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -96,6 +99,24 @@ pub struct CdStepView<'a> {
     pub contacts: &'a [CdContactView],
 }
 
+/// What one Newton iteration of a CD step (one linear solve) did, for
+/// observers and statistics.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct NewtonIteration {
+    pub iteration: u32,
+    /// Rows whose status changed after the solve (blocked or released).
+    pub status_changes: u32,
+    /// Largest residual of the `Eq` rows' equations after the solve (g·dt).
+    pub residual: f64,
+    /// Fraction of the solve's step that was taken (the ratio test).
+    pub step_length: f64,
+    /// Rows at a bound.
+    pub bound_rows: u32,
+    /// Whether this iteration ended a subproblem and moved the proximal
+    /// centre and the bounds (an outer iteration).
+    pub outer: bool,
+}
+
 /// The state after one Gauss–Seidel sweep (only built when an observer
 /// asks for it with [`Observer::wants_cd_sweeps`]).
 pub struct CdSweepView<'a> {
@@ -103,6 +124,19 @@ pub struct CdSweepView<'a> {
     pub sweep: u32,
     pub residual: f64,
     pub contacts: &'a [CdContactView],
+}
+
+/// Counts of what a recorded run logged, for checking the file against them
+/// (filled in by the recorder, reported by the command line).
+#[derive(Clone, Debug, Serialize)]
+pub struct RecordingInfo {
+    pub level: String,
+    pub particles: u64,
+    pub steps: u64,
+    pub sweeps: u64,
+    /// Newton iterations logged (`cd.solver = "newton"`, `iterations` level).
+    pub newton_iterations: u64,
+    pub bed_frames: u64,
 }
 
 /// Receives the events of a run. Every method defaults to doing nothing.
@@ -132,7 +166,7 @@ pub trait Observer {
     /// CD: one Gauss–Seidel sweep.
     fn cd_sweep(&mut self, view: &CdSweepView) {}
     /// CD: one iteration of the Newton step solver in time step `step`.
-    fn cd_newton_iteration(&mut self, step: u64, it: &crate::cd::NewtonIteration) {}
+    fn cd_newton_iteration(&mut self, step: u64, it: &NewtonIteration) {}
     /// A free-form phase marker (e.g. "relaxation started").
     fn phase(&mut self, name: &str, bed: &Bed) {}
     /// The run is over; `bed` is final.
@@ -189,7 +223,7 @@ impl<O: Observer + ?Sized> Observer for &mut O {
     fn cd_sweep(&mut self, view: &CdSweepView) {
         (**self).cd_sweep(view)
     }
-    fn cd_newton_iteration(&mut self, step: u64, it: &crate::cd::NewtonIteration) {
+    fn cd_newton_iteration(&mut self, step: u64, it: &NewtonIteration) {
         (**self).cd_newton_iteration(step, it)
     }
     fn phase(&mut self, name: &str, bed: &Bed) {
@@ -242,7 +276,7 @@ impl<A: Observer, B: Observer> Observer for Tee<A, B> {
         self.0.cd_sweep(view);
         self.1.cd_sweep(view);
     }
-    fn cd_newton_iteration(&mut self, step: u64, it: &crate::cd::NewtonIteration) {
+    fn cd_newton_iteration(&mut self, step: u64, it: &NewtonIteration) {
         self.0.cd_newton_iteration(step, it);
         self.1.cd_newton_iteration(step, it);
     }

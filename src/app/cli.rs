@@ -2,9 +2,9 @@
 //! top, then validation) before any work starts. `main` only maps errors to
 //! exit codes.
 
+use crate::app::output::Sink;
+use crate::app::report;
 use crate::deposition;
-use crate::output::Sink;
-use crate::report;
 use crate::scene::{Method, Scene, SubstrateKind};
 use anyhow::Result;
 use clap::{Args, Parser};
@@ -150,7 +150,7 @@ pub struct MergeArgs {
 }
 
 impl SweepArgs {
-    pub fn jobs(&self) -> Result<Vec<crate::sweep::Job>> {
+    pub fn jobs(&self) -> Result<Vec<crate::app::sweep::Job>> {
         let base = base_scene(
             self.scene.as_deref(),
             self.particles,
@@ -158,8 +158,8 @@ impl SweepArgs {
             self.substrate,
             |_| {},
         )?;
-        let angles = crate::sweep::parse_angles(&self.theta_c)?;
-        let seeds = crate::sweep::parse_seeds(&self.seeds)?;
+        let angles = crate::app::sweep::parse_angles(&self.theta_c)?;
+        let seeds = crate::app::sweep::parse_seeds(&self.seeds)?;
         // Every run of a sweep has the base scene's size; the largest
         // method's runs, as many at once as there are workers.
         let workers = self
@@ -170,9 +170,9 @@ impl SweepArgs {
             s.method = m;
             s.check_memory(workers)?;
         }
-        let mut jobs = crate::sweep::jobs(&base, &self.methods, &angles, &seeds)?;
+        let mut jobs = crate::app::sweep::jobs(&base, &self.methods, &angles, &seeds)?;
         if let Some(spec) = &self.shard {
-            let (i, n) = crate::sweep::parse_shard(spec)?;
+            let (i, n) = crate::app::sweep::parse_shard(spec)?;
             jobs.retain(|j| j.index % n == i);
         }
         Ok(jobs)
@@ -184,7 +184,7 @@ fn run_sweep(a: &SweepArgs) -> Result<()> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(a.jobs.unwrap_or(0))
         .build()?;
-    let report = pool.install(|| crate::sweep::run_sweep(&jobs, &a.out, !a.quiet, None))?;
+    let report = pool.install(|| crate::app::sweep::run_sweep(&jobs, &a.out, !a.quiet, None))?;
     if let Some((line, bytes)) = report.cut {
         eprintln!(
             "granrec sweep: cut the incomplete last line {line} ({bytes} bytes) of {}, left by an interrupted run",
@@ -347,7 +347,7 @@ pub fn run_one(args: &RunArgs) -> Result<()> {
     let input = args
         .packing_in
         .as_deref()
-        .map(|p| crate::packing::read_csv(p, &scene))
+        .map(|p| crate::app::packing::read_csv(p, &scene))
         .transpose()?;
     // No two outputs may be one file: the last would silently win.
     let mut outputs: Vec<&std::path::Path> = Vec::new();
@@ -356,7 +356,7 @@ pub fn run_one(args: &RunArgs) -> Result<()> {
     outputs.extend(args.contacts_out.as_deref());
     #[cfg(feature = "rerun")]
     outputs.extend(args.record.save.as_deref());
-    crate::output::distinct(&outputs)?;
+    crate::app::output::distinct(&outputs)?;
     // Open outputs before the work, so a bad path costs nothing.
     let json = args.metrics_json.as_deref().map(Sink::create).transpose()?;
     // Standard output carries a data stream: the table goes to stderr.
@@ -372,7 +372,7 @@ pub fn run_one(args: &RunArgs) -> Result<()> {
             .is_some_and(|p| p.as_os_str() == "-");
     let mut packings = Vec::new();
     for p in &args.packing_out {
-        let f = crate::packing::Format::of(p)?;
+        let f = crate::app::packing::Format::of(p)?;
         packings.push((f, Sink::create(p)?));
     }
     let contacts = args.contacts_out.as_deref().map(Sink::create).transpose()?;
@@ -380,7 +380,7 @@ pub fn run_one(args: &RunArgs) -> Result<()> {
     if args.statics {
         let law = crate::cd::CdParams::from_scene(&scene).law;
         let tol = deposition::metric_contact_tol(&scene);
-        out.statics = Some(crate::statics::check(&out.bed, &law, tol)?);
+        out.statics = Some(crate::analysis::statics::check(&out.run.bed, &law, tol)?);
     }
     if !args.quiet {
         let t = report::table(&scene, &out);
@@ -392,15 +392,17 @@ pub fn run_one(args: &RunArgs) -> Result<()> {
     }
     for (f, sink) in packings {
         let bytes = match f {
-            crate::packing::Format::Csv => crate::packing::to_csv(&out.bed)?,
-            crate::packing::Format::Xyz => crate::packing::to_xyz(&out.bed).into_bytes(),
+            crate::app::packing::Format::Csv => crate::app::packing::to_csv(&out.run.bed)?,
+            crate::app::packing::Format::Xyz => {
+                crate::app::packing::to_xyz(&out.run.bed).into_bytes()
+            }
         };
         sink.commit(&bytes)?;
     }
     if let Some(sink) = contacts {
-        let cd = (scene.method != Method::Ca).then_some(out.contacts.as_slice());
+        let cd = (scene.method != Method::Ca).then_some(out.run.contacts.as_slice());
         let tol = deposition::metric_contact_tol(&scene);
-        sink.commit(&crate::packing::contacts_csv(&out.bed, cd, tol)?)?;
+        sink.commit(&crate::app::packing::contacts_csv(&out.run.bed, cd, tol)?)?;
     }
     if let Some(sink) = json {
         sink.commit(report::to_json(&scene, &out).as_bytes())?;
@@ -413,8 +415,8 @@ pub fn run_one(args: &RunArgs) -> Result<()> {
 fn run_observed(
     args: &RunArgs,
     scene: &Scene,
-    input: Option<crate::bed::Bed>,
-) -> Result<deposition::RunOutput> {
+    input: Option<crate::world::bed::Bed>,
+) -> Result<report::Report> {
     #[cfg(feature = "rerun")]
     {
         if args.record.wanted() {
@@ -425,16 +427,16 @@ fn run_observed(
             "--record and --follow need one of --save, --spawn, --connect, --stdout"
         );
     }
-    let mut bar = crate::progress::RunProgress::new(crate::progress::wanted(args.quiet));
-    deposition::run_on(scene, input, &mut bar)
+    let mut bar = crate::app::progress::RunProgress::new(crate::app::progress::wanted(args.quiet));
+    Ok(deposition::run_on(scene, input, &mut bar)?.into())
 }
 
 #[cfg(feature = "rerun")]
 fn run_recorded(
     args: &RunArgs,
     scene: &Scene,
-    input: Option<crate::bed::Bed>,
-) -> Result<deposition::RunOutput> {
+    input: Option<crate::world::bed::Bed>,
+) -> Result<report::Report> {
     use anyhow::Context;
     use std::sync::Arc;
     use std::sync::atomic::{AtomicBool, Ordering};
@@ -448,18 +450,18 @@ fn run_recorded(
             .context("installing the Ctrl-C handler")?;
     }
     let rec = crate::record::Recorder::new(stream, args.record.level(), scene).with_stop_flag(stop);
-    let bar = crate::progress::RunProgress::new(crate::progress::wanted(args.quiet));
-    let mut obs = crate::observer::Tee(rec, bar);
+    let bar = crate::app::progress::RunProgress::new(crate::app::progress::wanted(args.quiet));
+    let mut obs = crate::observe::Tee(rec, bar);
     let out = deposition::run_on(scene, input, &mut obs);
     let rec = obs.0;
     if let Some(e) = rec.error() {
         eprintln!("granrec: warning: recording: {e}");
     }
     let logged = rec.finish()?;
-    let mut out = out;
-    if let Ok(o) = &mut out {
-        o.recording = Some(logged.info(args.record.level()));
-    }
+    let out = out.map(|run| report::Report {
+        recording: Some(logged.info(args.record.level())),
+        ..run.into()
+    });
     if let (Some(p), Ok(_)) = (&args.record.save, &out) {
         let size = std::fs::metadata(p).map(|m| m.len()).unwrap_or(0);
         eprintln!(
@@ -481,7 +483,7 @@ fn save_curves(results: &std::path::Path, p: &std::path::Path) -> Result<()> {
     std::fs::File::create(p).with_context(|| format!("cannot write recording {}", p.display()))?;
     let rec = rerun::RecordingStreamBuilder::new("granrec-curves").save(p)?;
     rec.set_log_time_enabled(false);
-    crate::figures::log_curves(&crate::figures::groups(results)?, &rec)?;
+    crate::app::figures::log_curves(&crate::app::figures::groups(results)?, &rec)?;
     rec.flush_blocking()
         .map_err(|e| anyhow::anyhow!("flushing {}: {e}", p.display()))?;
     eprintln!("granrec figures: curves saved to {}", p.display());
@@ -499,8 +501,11 @@ pub fn main_with(cli: Cli) -> Result<()> {
                 "no such results file {}",
                 a.results.display()
             );
-            let files =
-                crate::figures::write_all(&a.results, &a.out, crate::progress::wanted(a.quiet))?;
+            let files = crate::app::figures::write_all(
+                &a.results,
+                &a.out,
+                crate::app::progress::wanted(a.quiet),
+            )?;
             eprintln!(
                 "granrec figures: {} files in {}",
                 files.len(),
@@ -513,14 +518,19 @@ pub fn main_with(cli: Cli) -> Result<()> {
             Ok(())
         }
         Some(Command::Bench(a)) if a.solvers => {
-            use crate::bench::solvers::{Suite, run};
+            use crate::app::bench::solvers::{Suite, run};
             let suite = match (a.scaling, a.quick) {
                 (true, true) => anyhow::bail!("--scaling and --quick: choose one"),
                 (true, false) => Suite::Scaling,
                 (false, true) => Suite::Quick,
                 (false, false) => Suite::Main,
             };
-            let files = run(suite, a.render, &a.out, crate::progress::wanted(a.quiet))?;
+            let files = run(
+                suite,
+                a.render,
+                &a.out,
+                crate::app::progress::wanted(a.quiet),
+            )?;
             eprintln!(
                 "granrec bench --solvers: {} and {}",
                 files[0].display(),
@@ -530,11 +540,16 @@ pub fn main_with(cli: Cli) -> Result<()> {
         }
         Some(Command::Bench(a)) => {
             let size = if a.quick {
-                crate::bench::Size::QUICK
+                crate::app::bench::Size::QUICK
             } else {
-                crate::bench::Size::FULL
+                crate::app::bench::Size::FULL
             };
-            let r = crate::bench::run(&size, a.quick, &a.out, crate::progress::wanted(a.quiet))?;
+            let r = crate::app::bench::run(
+                &size,
+                a.quick,
+                &a.out,
+                crate::app::progress::wanted(a.quiet),
+            )?;
             eprintln!(
                 "granrec bench: {} files in {}",
                 r.files.len(),
@@ -554,7 +569,7 @@ pub fn main_with(cli: Cli) -> Result<()> {
                 ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed))
                     .context("installing the Ctrl-C handler")?;
             }
-            crate::compare::run(
+            crate::app::compare::run(
                 &scene,
                 &a.methods,
                 &a.record,
@@ -565,7 +580,7 @@ pub fn main_with(cli: Cli) -> Result<()> {
             Ok(())
         }
         Some(Command::Merge(a)) => {
-            let r = crate::sweep::merge(&a.inputs, &a.out)?;
+            let r = crate::app::sweep::merge(&a.inputs, &a.out)?;
             for p in &r.torn {
                 eprintln!(
                     "granrec merge: left out the incomplete last line of {}",

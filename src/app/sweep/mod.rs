@@ -25,8 +25,8 @@
 //!   shard files into the canonical file of the whole sweep, and refuses two
 //!   different runs under one key.
 
+use crate::app::report;
 use crate::deposition;
-use crate::report;
 use crate::scene::{Method, Scene};
 use anyhow::{Context, Result, anyhow, bail, ensure};
 use rayon::prelude::*;
@@ -490,7 +490,7 @@ pub fn run_sweep(
                 return Ok(false);
             }
             let run = deposition::run(&job.scene, &mut ())?;
-            let line = record_line(job, &run)?;
+            let line = record_line(job, &run.into())?;
             let mut w = writer.lock().map_err(|_| poisoned())?;
             let (f, failed) = &mut *w;
             if failed.is_some() {
@@ -573,7 +573,7 @@ fn append(f: &mut std::fs::File, bytes: &[u8], out: &Path) -> Result<()> {
 }
 
 /// The JSON line of a finished run: its record plus the sweep's bookkeeping.
-fn record_line(job: &Job, run: &deposition::RunOutput) -> Result<String> {
+fn record_line(job: &Job, run: &report::Report) -> Result<String> {
     let mut v = serde_json::to_value(report::record(&job.scene, run))?;
     let obj = v.as_object_mut().expect("a record is an object");
     obj.insert("key".into(), Value::from(job.key.clone()));
@@ -617,9 +617,9 @@ fn write_canonical(out: &Path, mut runs: Vec<Run>, new: bool) -> Result<()> {
         text.push('\n');
     }
     let sink = if new {
-        crate::output::Sink::create_new(out)?
+        crate::app::output::Sink::create_new(out)?
     } else {
-        crate::output::Sink::create(out)?
+        crate::app::output::Sink::create(out)?
     };
     sink.commit(text.as_bytes())
 }

@@ -30,11 +30,12 @@
 //! - a new contact exactly at the horizontal (e.g. the floor reached while
 //!   pivoting on a floor disk): entries up to and including `θ = ±90°` count.
 
-use crate::bed::{Bed, Other};
-use crate::geometry::{angle_from_vertical, arc_entry, unit_at, wrap_x};
-use crate::observer::{CaRule, Observer};
-use crate::release::TieBreak;
+use crate::observe::{CaRule, Observer};
 use crate::scene::Scene;
+use crate::world::bed::{Bed, Other};
+use crate::world::fall::{fall, release_point};
+use crate::world::geometry::{angle_from_vertical, arc_entry, unit_at, wrap_x};
+use crate::world::release::TieBreak;
 use anyhow::{Result, bail};
 use glam::DVec2;
 use std::f64::consts::FRAC_PI_2;
@@ -207,70 +208,11 @@ fn pocket(bed: &Bed, p: DVec2, r: f64, a: Touch, b: Touch) -> Option<DVec2> {
     })
 }
 
-/// Lands a disk falling from `from` straight down; `exclude` are contacts
-/// it leaves (they lie beside or above it). Returns the landing height.
-fn fall(bed: &Bed, from: DVec2, r: f64, exclude: &[Touch], tol: f64) -> Result<f64> {
-    let reach = r + bed.max_radius;
-    let h = bed.grid.cell_size();
-    let mut best = if bed.floor { r } else { f64::NEG_INFINITY };
-    if bed.grid.nrows() > 0 {
-        let mut row = bed.grid.row_index(from.y + reach).min(bed.grid.nrows() - 1) as i64;
-        while row >= 0 {
-            // Bodies of this row have centres below (row+1)·h.
-            if (row as f64 + 1.0) * h + reach < best {
-                break;
-            }
-            bed.grid
-                .for_each_in_row(row as usize, from.x - reach, from.x + reach, |b, shift| {
-                    let b = b as usize;
-                    let dx = from.x - (bed.pos[b].x + shift);
-                    let rr = r + bed.radius[b];
-                    // A body grazed within the tolerance is passed (see
-                    // `geometry::arc_entry`), not landed on at a √ε angle.
-                    if dx.abs() >= rr - tol {
-                        return;
-                    }
-                    if exclude.iter().any(|e| {
-                        e.other == Other::Body(b) && (e.shift - shift).abs() < 0.5 * bed.width
-                    }) {
-                        return;
-                    }
-                    let yl = bed.pos[b].y + (rr * rr - dx * dx).sqrt();
-                    if yl <= from.y + tol && yl > best {
-                        best = yl;
-                    }
-                });
-            row -= 1;
-        }
-    }
-    if best == f64::NEG_INFINITY {
-        bail!(
-            "a disk released at x = {} found nothing below it (substrate missing?)",
-            from.x
-        );
-    }
-    Ok(best.min(from.y))
-}
-
-/// Height at which a disk of radius `r` falling at `x` first touches the bed
-/// (the CA landing height); CD releases its disks a gap above it.
-pub fn landing_height(bed: &Bed, x: f64, r: f64) -> Result<f64> {
-    fall(bed, release_point(bed, x, r), r, &[], 1e-9 * r)
-}
-
-/// A point on the source line just above the local surface at `x`: the
-/// vertical fall is exact, so the release height changes nothing but the
-/// work of the search.
-fn release_point(bed: &Bed, x: f64, r: f64) -> DVec2 {
-    let x = wrap_x(x, bed.width);
-    let reach = r + bed.max_radius;
-    let top = bed.grid.top_in(x - reach, x + reach);
-    let y0 = if top.is_finite() {
-        top + reach + r
-    } else {
-        r + r
-    };
-    DVec2::new(x, y0)
+/// Whether `other` at image `shift` is one of the contacts `t` a disk
+/// leaves when it falls again (the same body within half a period).
+fn leaves(t: &[Touch], other: Other, shift: f64, width: f64) -> bool {
+    t.iter()
+        .any(|e| e.other == other && (e.shift - shift).abs() < 0.5 * width)
 }
 
 /// Statistics of one deposited disk.
@@ -293,7 +235,7 @@ pub fn deposit<O: Observer>(
     let tol = params.contact_tol;
     let start = release_point(bed, x, r);
     obs.disk_released(particle, start);
-    let mut p = DVec2::new(start.x, fall(bed, start, r, &[], tol)?);
+    let mut p = DVec2::new(start.x, fall(bed, start, r, |_, _| false, tol)?);
     obs.disk_landed(particle, p);
 
     let mut t = Vec::with_capacity(8);
@@ -338,7 +280,8 @@ pub fn deposit<O: Observer>(
                 return Ok((i, stats));
             }
             Decision::Fall => {
-                let y = fall(bed, p, r, &t, tol)?;
+                let width = bed.width;
+                let y = fall(bed, p, r, |o, shift| leaves(&t, o, shift, width), tol)?;
                 let to = DVec2::new(p.x, y);
                 obs.ca_step(particle, &CaRule::FallAgain { from: p, to }, to);
                 p = to;

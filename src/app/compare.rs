@@ -6,12 +6,12 @@
 //! The runs are the very ones `granrec --method M` makes: the same solver
 //! core, recorded; their metrics go to the JSON keyed by method.
 
-use crate::deposition::{self, RunOutput};
-use crate::observer::Tee;
-use crate::output::Sink;
-use crate::progress::{RunProgress, wanted};
+use crate::app::output::Sink;
+use crate::app::progress::{RunProgress, wanted};
+use crate::app::report;
+use crate::deposition;
+use crate::observe::Tee;
 use crate::record::{RecordArgs, Recorder, compare_blueprint};
-use crate::report;
 use crate::scene::{Method, Scene};
 use anyhow::Result;
 use std::sync::Arc;
@@ -28,7 +28,7 @@ pub fn run(
     metrics_json: Option<&std::path::Path>,
     quiet: bool,
     stop: Arc<AtomicBool>,
-) -> Result<Vec<(Scene, RunOutput)>> {
+) -> Result<Vec<(Scene, report::Report)>> {
     anyhow::ensure!(
         record.wanted(),
         "compare records its runs: give one of --save FILE.rrd, --spawn, --connect, --stdout"
@@ -53,7 +53,7 @@ pub fn run(
         .collect::<Result<_>>()?;
     let mut outputs: Vec<&std::path::Path> = metrics_json.into_iter().collect();
     outputs.extend(record.save.as_deref());
-    crate::output::distinct(&outputs)?;
+    crate::app::output::distinct(&outputs)?;
     let json = metrics_json.map(Sink::create).transpose()?;
     let id = format!(
         "granrec-compare-{}-{}-{}",
@@ -74,8 +74,10 @@ pub fn run(
             eprintln!("granrec: warning: recording: {e}");
         }
         let logged = rec.finish()?;
-        let mut out = out?;
-        out.recording = Some(logged.info(record.level()));
+        let out = report::Report {
+            recording: Some(logged.info(record.level())),
+            ..out?.into()
+        };
         runs.push((s, out));
     }
     if !quiet {

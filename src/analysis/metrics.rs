@@ -15,8 +15,8 @@
 //!   is the paper's quantity with twice the statistics (the bed is symmetric
 //!   under x → −x).
 
-use crate::bed::{Bed, Contact};
-use crate::geometry::{angle_from_vertical, disk_strip_area, fold_upper};
+use crate::world::bed::{Bed, Contact};
+use crate::world::geometry::{angle_from_vertical, disk_strip_area, fold_upper};
 use serde::{Deserialize, Serialize};
 
 /// Width of a bin of the contact-angle histogram, degrees.
@@ -102,7 +102,7 @@ pub fn contact_counts(bed: &Bed, contacts: &[Contact]) -> Vec<u32> {
     let mut q = vec![0u32; bed.n_deposited()];
     for c in contacts {
         q[c.a - bed.n_fixed] += 1;
-        if let crate::bed::Other::Body(b) = c.b
+        if let crate::world::bed::Other::Body(b) = c.b
             && b >= bed.n_fixed
         {
             q[b - bed.n_fixed] += 1;

@@ -24,9 +24,9 @@
 //!   `solver/gs_residual` per sweep;
 //! - `metrics/*`: ρ, z, a after each deposited disk.
 
-use crate::bed::{Bed, Other};
-use crate::observer::{CaRule, CdContactView, CdStepView, CdSweepView, ContactStatus, Observer};
+use crate::observe::{CaRule, CdContactView, CdStepView, CdSweepView, ContactStatus, Observer};
 use crate::scene::Scene;
+use crate::world::bed::{Bed, Other};
 use anyhow::{Context, Result};
 use glam::DVec2;
 use rerun::RecordingStream;
@@ -257,8 +257,8 @@ pub struct Logged {
 
 impl Logged {
     /// What the run's report says of its recording, at `level`.
-    pub fn info(&self, level: Level) -> crate::report::RecordingInfo {
-        crate::report::RecordingInfo {
+    pub fn info(&self, level: Level) -> crate::observe::RecordingInfo {
+        crate::observe::RecordingInfo {
             level: format!("{level:?}").to_lowercase(),
             particles: self.particles,
             steps: self.steps,
@@ -626,7 +626,7 @@ impl Observer for Recorder {
             self.contacts = contacts;
         }
         if particle % self.metrics_every == 0 {
-            let m = crate::metrics::measure(bed, self.d, 1e-3 * self.d);
+            let m = crate::analysis::metrics::measure(bed, self.d, 1e-3 * self.d);
             if let Some(rho) = m.rho {
                 let r = self.log("metrics/rho", &rerun::Scalars::new([rho]));
                 self.check(r);
@@ -701,7 +701,7 @@ impl Observer for Recorder {
         self.check(r);
     }
 
-    fn cd_newton_iteration(&mut self, _step: u64, it: &crate::cd::NewtonIteration) {
+    fn cd_newton_iteration(&mut self, _step: u64, it: &crate::observe::NewtonIteration) {
         if self.level < Level::Iterations {
             return;
         }

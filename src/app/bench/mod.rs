@@ -15,11 +15,12 @@
 
 pub mod solvers;
 
+use crate::analysis::metrics::Metrics;
+use crate::analysis::stats::{mean, median, std_dev};
+use crate::app::output::Csv;
 use crate::cd::{self, CdStats, Solver};
 use crate::deposition;
-use crate::metrics::Metrics;
-use crate::observer::Observer;
-use crate::output::Csv;
+use crate::observe::Observer;
 use crate::scene::{Method, Scene};
 use anyhow::{Context, Result};
 use plotters::prelude::*;
@@ -97,33 +98,9 @@ impl Size {
 
 /// Runs `f` and returns its result with the thread CPU time it took.
 pub fn timed<T>(f: impl FnOnce() -> T) -> (T, f64) {
-    let t0 = crate::clock::thread_seconds();
+    let t0 = crate::observe::clock::thread_seconds();
     let out = f();
-    (out, crate::clock::thread_seconds() - t0)
-}
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n == 0 {
-        f64::NAN
-    } else if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
-}
-
-fn mean(v: &[f64]) -> f64 {
-    v.iter().sum::<f64>() / v.len().max(1) as f64
-}
-
-fn std_dev(v: &[f64]) -> f64 {
-    if v.len() < 2 {
-        return 0.0;
-    }
-    let m = mean(v);
-    (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() - 1) as f64).sqrt()
+    (out, crate::observe::clock::thread_seconds() - t0)
 }
 
 /// Largest overlap seen at any release and at the end (in diameters).
@@ -134,7 +111,7 @@ struct OverlapWatch {
 }
 
 impl Observer for OverlapWatch {
-    fn disk_deposited(&mut self, _k: usize, bed: &crate::bed::Bed) {
+    fn disk_deposited(&mut self, _k: usize, bed: &crate::world::bed::Bed) {
         let w = bed
             .contacts(0.0)
             .iter()
@@ -159,9 +136,10 @@ fn cd_run(s: &Scene) -> Result<CdRun> {
         d: s.diameter(),
         ..Default::default()
     };
-    let (res, cpu_s) = timed(|| cd::deposit(s, &mut w));
+    let (res, cpu_s) = timed(|| crate::deposition::cd::deposit(s, &mut w));
     let (bed, stats, _) = res?;
-    let metrics = crate::metrics::measure(&bed, s.diameter(), deposition::metric_contact_tol(s));
+    let metrics =
+        crate::analysis::metrics::measure(&bed, s.diameter(), deposition::metric_contact_tol(s));
     Ok(CdRun {
         cpu_s,
         worst_overlap_d: w.worst.max(stats.final_max_overlap_d),
@@ -438,7 +416,7 @@ fn pareto_front(rows: &[AccRow]) -> Vec<usize> {
 }
 
 fn pareto(path: &Path, rows: &[AccRow], ref_cpu: f64, floor: f64) -> Result<()> {
-    crate::figures::register_font();
+    crate::app::figures::register_font();
     let xs = rows.iter().map(|r| r.cpu_s).chain([ref_cpu]);
     let (x0, x1) = xs.fold((f64::INFINITY, 0.0f64), |a, x| (a.0.min(x), a.1.max(x)));
     let y1 = rows.iter().map(|r| r.d_rho).fold(floor, f64::max) * 1.15 + 1e-6;
@@ -467,7 +445,7 @@ fn pareto(path: &Path, rows: &[AccRow], ref_cpu: f64, floor: f64) -> Result<()> 
         k
     };
     for (ki, k) in knobs.iter().enumerate() {
-        let col = crate::figures::COLORS[ki % crate::figures::COLORS.len()];
+        let col = crate::app::figures::COLORS[ki % crate::app::figures::COLORS.len()];
         let pts: Vec<&AccRow> = rows.iter().filter(|r| &r.knob == k).collect();
         c.draw_series(LineSeries::new(
             pts.iter().map(|r| (r.cpu_s, r.d_rho)),
@@ -549,7 +527,7 @@ fn ca_scaling(size: &Size, out: &Path, md: &mut String) -> Result<()> {
             std::hint::black_box(bed);
             t.push(cpu);
         }
-        let cpu = median(t);
+        let cpu = median(&t);
         let _ = writeln!(
             md,
             "| {n} | {w} d | {tc}° | {cpu:.4} | {:.0} | {:.2} |",
@@ -693,7 +671,7 @@ fn solver_choice(size: &Size, out: &Path, md: &mut String) -> Result<()> {
         "\n## CD solver: Gauss–Seidel alone or with conjugate-gradient steps\n\n{} disks, width \
          {} d, seeds 1–{}, paired: the CA packing and the CD deposition of the same release \
          sequence. Gap = ρ CD − ρ CA (mean ± seed-to-seed σ). Where CA packings are statically \
-         admissible (θc ≥ 89°, `granrec::statics`) an exact solver gives a gap near zero; \
+         admissible (θc ≥ 89°, `granrec::analysis::statics`) an exact solver gives a gap near zero; \
          **bold**: the default for that θc (CG steps from θc = 70°).\n\n| θc | solver | CPU \
          per run (s) | steps | sweeps / step | unconverged steps | ρ CA | ρ CD | gap \
          |\n|---|---|---|---|---|---|---|---|---|",
@@ -804,7 +782,7 @@ fn local_solve_ns(law: &cd::law::Law, repeats: usize) -> f64 {
         std::hint::black_box(acc);
         t.push(cpu / (200.0 * 1024.0) * 1e9);
     }
-    median(t)
+    median(&t)
 }
 
 fn effects(size: &Size, out: &Path, md: &mut String) -> Result<()> {
@@ -903,7 +881,7 @@ fn effects(size: &Size, out: &Path, md: &mut String) -> Result<()> {
             last = Some(out?);
         }
         let o = last.expect("at least one repeat");
-        let cpu = median(t);
+        let cpu = median(&t);
         let (steps, sps) =
             o.cd.as_ref()
                 .map(|c| {
@@ -967,8 +945,8 @@ fn recording_levels(size: &Size, base: &Scene, md: &mut String, csv: &mut Csv) -
             tr.push(cpu);
             wr.push(w.elapsed().as_secs_f64());
         }
-        let (h, r) = (median(th), median(tr));
-        let wratio = median(wr) / median(wh);
+        let (h, r) = (median(&th), median(&tr));
+        let wratio = median(&wr) / median(&wh);
         let mb = std::fs::metadata(&path)?.len() as f64 / 1e6;
         let _ = writeln!(
             md,
@@ -990,7 +968,7 @@ fn write_file(path: &Path, csv: Csv) -> Result<()> {
     if let Some(dir) = path.parent() {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     }
-    crate::output::Sink::create(path)?.commit(&csv.into_bytes()?)
+    crate::app::output::Sink::create(path)?.commit(&csv.into_bytes()?)
 }
 
 /// Runs the suite and writes `out/bench.md`, `out/bench/*.csv` and
@@ -1001,7 +979,7 @@ pub fn run(size: &Size, quick: bool, out: &Path, progress: bool) -> Result<Repor
     std::fs::create_dir_all(out.join("bench"))
         .with_context(|| format!("cannot create {}", out.join("bench").display()))?;
     // Fail now, not after minutes of work, if the page cannot be written.
-    let page = crate::output::Sink::create(&out.join("bench.md"))?;
+    let page = crate::app::output::Sink::create(&out.join("bench.md"))?;
     let t0 = Instant::now();
     let mut md = String::new();
     let _ = writeln!(
@@ -1032,7 +1010,7 @@ pub fn run(size: &Size, quick: bool, out: &Path, progress: bool) -> Result<Repor
         ("CD solver", solver_choice),
         ("effects", effects),
     ];
-    let bar = crate::progress::bar(tables.len() as u64, "tables", progress);
+    let bar = crate::app::progress::bar(tables.len() as u64, "tables", progress);
     for (name, table) in tables {
         bar.set_message(name);
         table(size, out, &mut body)?;

@@ -5,9 +5,9 @@
 //! particles); bodies `n_fixed..` are deposited disks in deposition order.
 //! A flat floor, when present, is the line `y = 0` and is not a body.
 
-use crate::geometry::{min_image, wrap_x};
-use crate::grid::Grid;
 use crate::scene::{Scene, SubstrateKind};
+use crate::world::geometry::{min_image, wrap_x};
+use crate::world::grid::Grid;
 use glam::DVec2;
 
 /// The other side of a contact.

@@ -31,7 +31,7 @@ impl ReleaseSequence {
     }
 
     pub fn next_x(&mut self) -> f64 {
-        crate::geometry::wrap_x(unit(&mut self.rng) * self.width, self.width)
+        crate::world::geometry::wrap_x(unit(&mut self.rng) * self.width, self.width)
     }
 }
 

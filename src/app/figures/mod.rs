@@ -8,41 +8,12 @@
 //! q = 2 to 3 and from 3 to 4 (paper §IV: 0.6 and 0.7), and where z
 //! reaches 4 (paper: ρ ≈ 0.8).
 
+pub use crate::analysis::stats::Stat;
 use anyhow::{Context, Result, bail};
 use plotters::prelude::*;
 use serde_json::Value;
 use std::collections::BTreeMap;
 use std::path::Path;
-
-/// Mean and standard error of the mean.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct Stat {
-    pub mean: f64,
-    pub sem: f64,
-    pub n: usize,
-}
-
-fn stat(v: &[f64]) -> Stat {
-    let n = v.len();
-    if n == 0 {
-        return Stat {
-            mean: f64::NAN,
-            sem: f64::NAN,
-            n,
-        };
-    }
-    let mean = v.iter().sum::<f64>() / n as f64;
-    let var = if n > 1 {
-        v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64
-    } else {
-        0.0
-    };
-    Stat {
-        mean,
-        sem: (var / n as f64).sqrt(),
-        n,
-    }
-}
 
 /// The runs of one method at one critical angle.
 #[derive(Clone, Debug, Default)]
@@ -59,7 +30,7 @@ pub struct Group {
 
 /// Groups the records of a results file by (method, θc).
 pub fn groups(path: &Path) -> Result<Vec<Group>> {
-    let found = crate::sweep::read_results(path)?;
+    let found = crate::app::sweep::read_results(path)?;
     if found.runs.is_empty() {
         bail!("no complete run in {}", path.display());
     }
@@ -108,7 +79,7 @@ pub fn groups(path: &Path) -> Result<Vec<Group>> {
         let col = |k: &str| -> Vec<f64> { runs.iter().filter_map(|v| v[k].as_f64()).collect() };
         let mut p_q = [Stat::default(); 7];
         for (q, s) in p_q.iter_mut().enumerate() {
-            *s = stat(
+            *s = Stat::of(
                 &runs
                     .iter()
                     .filter_map(|v| v["p_q"][q].as_f64())
@@ -123,10 +94,10 @@ pub fn groups(path: &Path) -> Result<Vec<Group>> {
         out.push(Group {
             method,
             theta_c: t as f64 / 1e6,
-            rho: stat(&col("rho")),
-            z: stat(&col("z")),
-            a: stat(&col("anisotropy")),
-            theta1: stat(&col("theta1_deg")),
+            rho: Stat::of(&col("rho")),
+            z: Stat::of(&col("z")),
+            a: Stat::of(&col("anisotropy")),
+            theta1: Stat::of(&col("theta1_deg")),
             p_q,
             p_theta,
         });
@@ -268,11 +239,11 @@ fn pq_fields(g: &Group) -> impl Iterator<Item = String> + '_ {
 
 /// Writes a CSV file through the CSV writer (quoting where needed).
 fn csv(path: &Path, header: &[&str], rows: &[Vec<String>]) -> Result<()> {
-    let mut t = crate::output::Csv::new(header)?;
+    let mut t = crate::app::output::Csv::new(header)?;
     for r in rows {
         t.row(r)?;
     }
-    crate::output::Sink::create(path)?.commit(&t.into_bytes()?)
+    crate::app::output::Sink::create(path)?.commit(&t.into_bytes()?)
 }
 
 /// The polar diagram of p(θ) (Fig. 9): the folded histogram drawn on the
@@ -373,7 +344,7 @@ pub fn write_all(results: &Path, final_out: &Path, progress: bool) -> Result<Vec
         .prefix(".granrec-figures-")
         .tempdir_in(&parent)
         .with_context(|| format!("cannot write into {}", parent.display()))?;
-    let bar = crate::progress::counter("figures", progress);
+    let bar = crate::app::progress::counter("figures", progress);
     let written = write_into(&gs, stage.path(), &bar)?;
     bar.finish_and_clear();
     std::fs::create_dir_all(final_out)
@@ -671,7 +642,7 @@ fn write_into(gs: &[Group], out: &Path, bar: &indicatif::ProgressBar) -> Result<
         written.push("fig09_p_theta_polar.csv".into());
     }
     let json = serde_json::to_string_pretty(&regimes)? + "\n";
-    crate::output::Sink::create(&out.join("regimes.json"))?.commit(json.as_bytes())?;
+    crate::app::output::Sink::create(&out.join("regimes.json"))?.commit(json.as_bytes())?;
     written.push("regimes.json".into());
     Ok(written)
 }

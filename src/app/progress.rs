@@ -3,9 +3,9 @@
 //! a longer job (the bench's tables, the figures). Hidden with `-q` or when
 //! stderr is not a terminal, so logs and pipes get no control characters.
 
-use crate::bed::Bed;
-use crate::observer::{CdStepView, Observer};
+use crate::observe::{CdStepView, Observer};
 use crate::scene::Scene;
+use crate::world::bed::Bed;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::IsTerminal;
 

@@ -10,8 +10,8 @@
 //! from those a solver's error makes (docs/physics.md, "Is a packing
 //! static?").
 
-use crate::bed::{Bed, Other};
 use crate::cd::law::Law;
+use crate::world::bed::{Bed, Other};
 use glam::DVec2;
 use microlp::{ComparisonOp, OptimizationDirection, Problem, Variable};
 

@@ -27,9 +27,10 @@
 //! bench, or a file that is not its) is refused before any run. `--render`
 //! runs nothing and only writes the page from the CSV's rows.
 
-use super::{median, timed};
+use super::timed;
+use crate::analysis::stats::median;
+use crate::app::output::{Csv, Sink};
 use crate::cd::SolverKind;
-use crate::output::{Csv, Sink};
 use crate::scene::{Method, Scene};
 use anyhow::{Context, Result, bail};
 use std::fmt::Write as _;
@@ -178,7 +179,7 @@ fn read_rows(path: &Path) -> Result<Vec<Vec<String>>> {
     let mut rows = Vec::new();
     for rec in r.records() {
         let rec = rec.with_context(|| format!("{}: a malformed row", path.display()))?;
-        rows.push(rec.iter().map(str::to_string).collect());
+        rows.push(rec.iter().map(str::to_string).collect::<Vec<_>>());
     }
     Ok(rows)
 }
@@ -258,7 +259,7 @@ pub fn run(suite: Suite, render: bool, out: &Path, progress: bool) -> Result<[Pa
     if render && rows.is_empty() {
         bail!("{}: no runs to render", csv_path.display());
     }
-    crate::clock::time_stages(true);
+    crate::observe::clock::time_stages(true);
     let mut todo = Vec::new();
     for g in groups(suite) {
         for seed in g.seeds.clone() {
@@ -292,7 +293,7 @@ pub fn run(suite: Suite, render: bool, out: &Path, progress: bool) -> Result<[Pa
             }
         }
     }
-    let bar = crate::progress::bar(todo.len() as u64, "runs", progress);
+    let bar = crate::app::progress::bar(todo.len() as u64, "runs", progress);
     for run in todo {
         bar.set_message(format!(
             "{} disks, θc {}°, seed {}, {}",
@@ -434,18 +435,19 @@ fn side_by_side(rows: &[Vec<String>]) -> Result<String> {
         if nlgs.is_empty() {
             continue;
         }
-        let nlgs_median = median(nlgs.iter().map(|r| cpu(r)).collect());
+        let nlgs_median = median(&nlgs.iter().map(|r| cpu(r)).collect::<Vec<_>>());
         for solver in ["nlgs", "newton", "newton-whole"] {
             let runs = of(solver);
             if runs.is_empty() {
                 continue;
             }
             any |= solver != "nlgs";
-            let m = median(runs.iter().map(|r| cpu(r)).collect());
+            let m = median(&runs.iter().map(|r| cpu(r)).collect::<Vec<_>>());
             let unconverged = median(
-                runs.iter()
+                &runs
+                    .iter()
                     .map(|r| r[13].parse::<f64>().unwrap_or(f64::NAN))
-                    .collect(),
+                    .collect::<Vec<_>>(),
             );
             let ratio = if solver == "nlgs" {
                 "—".to_string()

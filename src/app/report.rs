@@ -1,8 +1,9 @@
 //! What a run tells its user: a readable table on stdout and a JSON record
 //! for scripts (`--metrics-json`).
 
+use crate::analysis::metrics::Metrics;
 use crate::deposition::RunOutput;
-use crate::metrics::Metrics;
+use crate::observe::RecordingInfo;
 use crate::scene::{Scene, SubstrateKind};
 use serde::Serialize;
 
@@ -30,20 +31,29 @@ pub struct RunRecord<'a> {
     pub recording: Option<&'a RecordingInfo>,
     /// `--statics`: "admissible" or "inadmissible".
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub statics: Option<crate::statics::Statics>,
+    pub statics: Option<crate::analysis::statics::Statics>,
     pub scene: &'a Scene,
 }
 
-/// Counts of what a recorded run logged, for checking the file against them.
-#[derive(Clone, Debug, Serialize)]
-pub struct RecordingInfo {
-    pub level: String,
-    pub particles: u64,
-    pub steps: u64,
-    pub sweeps: u64,
-    /// Newton iterations logged (`cd.solver = "newton"`, `iterations` level).
-    pub newton_iterations: u64,
-    pub bed_frames: u64,
+/// A run as reported: its physics, plus what the command line adds to it
+/// (what a recording of it holds, and the statics verdict).
+pub struct Report {
+    pub run: RunOutput,
+    /// What a recording of the run holds, when it was recorded.
+    pub recording: Option<RecordingInfo>,
+    /// `--statics`: whether the packing admits static contact forces under
+    /// the CD laws ([`crate::analysis::statics`]).
+    pub statics: Option<crate::analysis::statics::Statics>,
+}
+
+impl From<RunOutput> for Report {
+    fn from(run: RunOutput) -> Self {
+        Report {
+            run,
+            recording: None,
+            statics: None,
+        }
+    }
 }
 
 pub fn substrate_name(k: SubstrateKind) -> &'static str {
@@ -53,7 +63,8 @@ pub fn substrate_name(k: SubstrateKind) -> &'static str {
     }
 }
 
-pub fn record<'a>(scene: &'a Scene, out: &'a RunOutput) -> RunRecord<'a> {
+pub fn record<'a>(scene: &'a Scene, report: &'a Report) -> RunRecord<'a> {
+    let out = &report.run;
     RunRecord {
         granrec_version: env!("CARGO_PKG_VERSION"),
         method: scene.method.name(),
@@ -67,15 +78,15 @@ pub fn record<'a>(scene: &'a Scene, out: &'a RunOutput) -> RunRecord<'a> {
         ca_steps: out.ca.as_ref().map(|s| s.steps),
         cd: out.cd.as_ref(),
         relaxation: out.relax.as_ref(),
-        recording: out.recording.as_ref(),
-        statics: out.statics,
+        recording: report.recording.as_ref(),
+        statics: report.statics,
         scene,
     }
 }
 
-pub fn to_json(scene: &Scene, out: &RunOutput) -> String {
+pub fn to_json(scene: &Scene, report: &Report) -> String {
     let mut s =
-        serde_json::to_string_pretty(&record(scene, out)).expect("a record always serialises");
+        serde_json::to_string_pretty(&record(scene, report)).expect("a record always serialises");
     s.push('\n');
     s
 }
@@ -88,7 +99,8 @@ fn opt(v: Option<f64>, prec: usize) -> String {
 }
 
 /// The table printed after a run.
-pub fn table(scene: &Scene, out: &RunOutput) -> String {
+pub fn table(scene: &Scene, report: &Report) -> String {
+    let out = &report.run;
     let m = &out.metrics;
     let mut s = String::new();
     s += &format!(
@@ -120,12 +132,13 @@ pub fn table(scene: &Scene, out: &RunOutput) -> String {
     }
     s += "\n";
     s += &format!("  mean surface            {:.2} d\n", m.surface_d);
-    if let Some(v) = out.statics {
+    if let Some(v) = report.statics {
         s += &format!(
             "  statics                 {} under the CD laws (θc = {}°)\n",
             match v {
-                crate::statics::Statics::Admissible => "admissible: static forces exist",
-                crate::statics::Statics::Inadmissible => "inadmissible: it must rearrange",
+                crate::analysis::statics::Statics::Admissible => "admissible: static forces exist",
+                crate::analysis::statics::Statics::Inadmissible =>
+                    "inadmissible: it must rearrange",
             },
             scene.theta_c_deg
         );
