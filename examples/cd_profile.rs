@@ -84,7 +84,7 @@ fn main() -> anyhow::Result<()> {
     let m = granrec::analysis::metrics::measure(
         &bed,
         s.diameter(),
-        granrec::deposition::metric_contact_tol(&s),
+        granrec::analysis::metrics::metric_contact_tol(&s),
     );
     println!(
         "wall {:.2} s  rho {:?} z {:.3} a {:.3}",

@@ -173,9 +173,7 @@ fn reaching_the_horizontal_with_nothing_there_falls_again() {
     let mut s = ca_scene(0.0, 1, 0);
     s.substrate.kind = SubstrateKind::Floor;
     let d = s.diameter();
-    let mut bed = Bed::new(&s);
-    bed.push(DVec2::new(5.0 * d, 3.0 * d), s.radius());
-    bed.n_fixed = 1;
+    let mut bed = bed_with(&s, &[(5.0, 3.0)], &[]);
     let (p, rules) = drop(&mut bed, &s, 5.3, 1);
     let labels: Vec<&str> = rules.iter().map(|r| r.label()).collect();
     assert_eq!(labels, ["rotate", "falls-again", "floor"]);

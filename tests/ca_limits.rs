@@ -113,11 +113,8 @@ fn sticking_on_isolated_disks_gives_the_exact_cosine_law() {
     let mut half = Fabric::default();
     let mut n = 0;
     while n < 100_000 {
-        let mut bed = Bed::new(&s);
-        for k in 0..16 {
-            bed.push(DVec2::new((4.0 * k as f64 + 2.0) * d, 5.0 * d), r);
-        }
-        bed.n_fixed = 16;
+        let isolated: Vec<(f64, f64)> = (0..16).map(|k| (4.0 * k as f64 + 2.0, 5.0)).collect();
+        let mut bed = bed_with(&s, &isolated, &[]);
         let x = release.next_x();
         let (i, _) = ca::deposit(&mut bed, 0, x, r, &params, &mut tie, &mut ()).unwrap();
         if bed.pos[i].y > 5.0 * d {

@@ -182,14 +182,9 @@ fn a_dropped_disk_does_not_bounce() {
         let mut s = small(Method::Cd, 90.0, 1, 0);
         s.substrate.kind = SubstrateKind::Floor;
         let (d, r) = (s.diameter(), s.radius());
-        let mut bed = Bed::new(&s);
-        let rest_y = if on_disk {
-            bed.push(DVec2::new(5.0 * d, 2.0 * d), r);
-            bed.n_fixed = 1;
-            3.0 * d
-        } else {
-            r
-        };
+        let support: &[(f64, f64)] = if on_disk { &[(5.0, 2.0)] } else { &[] };
+        let mut bed = common::bed_with(&s, support, &[]);
+        let rest_y = if on_disk { 3.0 * d } else { r };
         bed.push(DVec2::new(5.0 * d, rest_y + 3.0 * d), r);
         let body = bed.len() - 1;
         let mut solver = Solver::new(&s, &bed);

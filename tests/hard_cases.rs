@@ -531,8 +531,7 @@ fn a_disk_released_exactly_above_a_contact_point_lands_in_the_pocket_symmetrical
     // the disk touches both at once and must carry equal normal impulses.
     let s = cd_scene(40.0, SubstrateKind::Row, 16.0);
     let d = s.diameter();
-    let mut bed = Bed::new(&s);
-    bed.push(DVec2::new(8.0 * d, 2.0 * d), s.radius());
+    let mut bed = common::bed_with(&s, &[], &[(8.0, 2.0)]);
     let mut g = Guard::new(&s);
     let (mut solver, _, rested) = settle_for(&s, &mut bed, 1.0, &mut g);
     g.check("above a contact point", 1e-3, &s, 1);

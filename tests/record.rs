@@ -317,7 +317,7 @@ fn a_comparison_records_both_methods_as_their_headless_runs() {
     s.theta_c_deg = 40.0;
     s.release.seed = 5;
     let path = tmp("compare.rrd");
-    let args = granrec::record::RecordArgs {
+    let args = granrec::app::record_args::RecordArgs {
         save: Some(path.clone()),
         ..Default::default()
     };

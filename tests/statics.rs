@@ -2,6 +2,8 @@
 //! what it says of CA packings: where the CD–CA gap at high θc is demanded by
 //! the contact laws and where it could only be a solver's error.
 
+mod common;
+
 use glam::DVec2;
 use granrec::analysis::statics::{Statics, check};
 use granrec::cd::CdParams;
@@ -19,14 +21,7 @@ fn scene(theta_c_deg: f64) -> Scene {
 
 /// One fixed disk at (8, 3) d and free disks at the given centres (d).
 fn bed_with(s: &Scene, free: &[(f64, f64)]) -> Bed {
-    let d = s.diameter();
-    let mut bed = Bed::new(s);
-    bed.push(DVec2::new(8.0 * d, 3.0 * d), s.radius());
-    bed.n_fixed = 1;
-    for &(x, y) in free {
-        bed.push(DVec2::new(x * d, y * d), s.radius());
-    }
-    bed
+    common::bed_with(s, &[(8.0, 3.0)], free)
 }
 
 /// `k` disks in a straight line from the fixed disk at `theta` from the
@@ -113,11 +108,11 @@ fn finite_sliding_friction_and_unequal_radii_bound_the_static_angle() {
 fn a_disk_in_a_pocket_is_static_without_rolling_friction() {
     let s = scene(0.0);
     let d = s.diameter();
-    let mut bed = Bed::new(&s);
-    bed.push(DVec2::new(8.0 * d, 3.0 * d), s.radius());
-    bed.push(DVec2::new(9.0 * d, 3.0 * d), s.radius());
-    bed.n_fixed = 2;
-    bed.push(DVec2::new(8.5 * d, (3.0 + 0.75f64.sqrt()) * d), s.radius());
+    let bed = common::bed_with(
+        &s,
+        &[(8.0, 3.0), (9.0, 3.0)],
+        &[(8.5, 3.0 + 0.75f64.sqrt())],
+    );
     assert_eq!(verdict(&s, &bed), Statics::Admissible);
 }
 

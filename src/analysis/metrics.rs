@@ -2,7 +2,8 @@
 //! coordination, fabric tensor and its anisotropy and directions, the
 //! contact-angle distribution and the connectivity `P_q`.
 //!
-//! Choices the paper leaves open (see docs/physics.md):
+//! Choices the paper leaves open (see docs/physics.md, "Metrics", and
+//! docs/choices.md):
 //! - the band for `ρ` runs from 2 d above the substrate top to 2 d below the
 //!   mean surface height; the surface is the upper envelope of the disks,
 //!   averaged over 64 evenly spaced abscissae per diameter; areas are exact
@@ -93,6 +94,16 @@ impl Fabric {
 }
 
 /// Contact direction of a contact, folded into (−π/2, π/2].
+/// Contact tolerance of the metrics for a method, the one every measurement
+/// of a run uses, running (the recorder's) and final alike
+/// (docs/choices.md#contact-tolerances-of-the-metrics).
+pub fn metric_contact_tol(scene: &crate::scene::Scene) -> f64 {
+    match scene.method {
+        crate::scene::Method::Ca => crate::ca::CaParams::from_scene(scene).contact_tol,
+        crate::scene::Method::Cd | crate::scene::Method::CaRelax => 1e-3 * scene.diameter(),
+    }
+}
+
 pub fn contact_angle(c: &Contact) -> f64 {
     fold_upper(angle_from_vertical(c.normal))
 }

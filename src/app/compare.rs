@@ -8,10 +8,11 @@
 
 use crate::app::output::Sink;
 use crate::app::progress::{RunProgress, wanted};
+use crate::app::record_args::RecordArgs;
 use crate::app::report;
 use crate::deposition;
 use crate::observe::Tee;
-use crate::record::{RecordArgs, Recorder, compare_blueprint};
+use crate::record::{Recorder, compare_blueprint};
 use crate::scene::{Method, Scene};
 use anyhow::Result;
 use std::sync::Arc;

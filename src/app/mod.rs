@@ -11,5 +11,7 @@ pub mod figures;
 pub mod output;
 pub mod packing;
 pub mod progress;
+#[cfg(feature = "rerun")]
+pub mod record_args;
 pub mod report;
 pub mod sweep;

@@ -4,7 +4,7 @@
 use crate::analysis::metrics::Metrics;
 use crate::deposition::RunOutput;
 use crate::observe::RecordingInfo;
-use crate::scene::{Scene, SubstrateKind};
+use crate::scene::Scene;
 use serde::Serialize;
 
 /// The machine-readable record of one run. Field names are a stable interface.
@@ -56,13 +56,6 @@ impl From<RunOutput> for Report {
     }
 }
 
-pub fn substrate_name(k: SubstrateKind) -> &'static str {
-    match k {
-        SubstrateKind::Row => "row",
-        SubstrateKind::Floor => "floor",
-    }
-}
-
 pub fn record<'a>(scene: &'a Scene, report: &'a Report) -> RunRecord<'a> {
     let out = &report.run;
     RunRecord {
@@ -72,7 +65,7 @@ pub fn record<'a>(scene: &'a Scene, report: &'a Report) -> RunRecord<'a> {
         seed: scene.seed(),
         particles: out.metrics.particles,
         width_d: scene.box_.width_d,
-        substrate: substrate_name(scene.substrate.kind),
+        substrate: scene.substrate.kind.name(),
         metrics: &out.metrics,
         wall_s: out.wall_s,
         ca_steps: out.ca.as_ref().map(|s| s.steps),
@@ -110,7 +103,7 @@ pub fn table(scene: &Scene, report: &Report) -> String {
         scene.theta_c_deg,
         m.particles,
         scene.box_.width_d,
-        substrate_name(scene.substrate.kind),
+        scene.substrate.kind.name(),
         scene.seed()
     );
     s += &format!(

@@ -7,10 +7,13 @@ use crate::observe::{CdContactView, ContactStatus};
 use crate::world::bed::Other;
 use glam::DVec2;
 
-/// A contact of disk `a` on body `b` (a disk or the floor), normal `n` from
-/// `b` to `a`, tangent `t = (n_y, −n_x)`, with its impulse `r = (Rn, Rt, M)`.
+/// A contact of the step as the solver holds it (LMGC90's "interaction";
+/// the bed's geometric contact is `world::bed::Contact`): disk `a` on body
+/// `b` (a disk or the floor), normal `n` from `b` to `a`, tangent
+/// `t = (n_y, −n_x)`, with its Delassus block, target and impulse
+/// `r = (Rn, Rt, M)`.
 #[derive(Clone, Copy, Debug)]
-pub(super) struct Contact {
+pub(super) struct Interaction {
     pub(super) key: u64,
     pub(super) a: u32,
     pub(super) b: Other,
@@ -35,7 +38,7 @@ pub(super) struct Contact {
     pub(super) status: ContactStatus,
 }
 
-impl Contact {
+impl Interaction {
     /// Its disk, and the other body if it is one (not the floor).
     pub(super) fn bodies(&self) -> impl Iterator<Item = usize> {
         let b = match self.b {
@@ -69,7 +72,7 @@ pub(super) fn push_impulse(
     omega: &mut [f64],
     inv_m: &[f64],
     inv_i: &[f64],
-    c: &Contact,
+    c: &Interaction,
     d: [f64; 3],
 ) {
     let a = c.a as usize;
@@ -87,7 +90,7 @@ pub(super) fn push_impulse(
 /// `ωr = ωa − ωb`; the one place body velocities reach a contact (the
 /// Newton solver keeps the same map as Jacobian rows, `newton.rs`).
 #[inline]
-pub(super) fn local_velocity(c: &Contact, v: &[DVec2], omega: &[f64]) -> [f64; 3] {
+pub(super) fn local_velocity(c: &Interaction, v: &[DVec2], omega: &[f64]) -> [f64; 3] {
     let a = c.a as usize;
     let (vb, wb) = match c.b {
         Other::Body(j) => (v[j], omega[j]),
@@ -105,9 +108,9 @@ pub(super) fn local_velocity(c: &Contact, v: &[DVec2], omega: &[f64]) -> [f64; 3
 /// `list[start[i]..start[i + 1]]`, in contact order, of the contacts
 /// `keep` selects among `nb` bodies (both sides of a disk–disk contact).
 pub(super) fn contacts_by_body(
-    contacts: &[Contact],
+    contacts: &[Interaction],
     nb: usize,
-    keep: impl Fn(&Contact) -> bool,
+    keep: impl Fn(&Interaction) -> bool,
     start: &mut Vec<usize>,
     list: &mut Vec<u32>,
 ) {

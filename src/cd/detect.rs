@@ -2,7 +2,7 @@
 //! carry friction, last step's impulses.
 
 use super::Solver;
-use super::contact::Contact;
+use super::contact::Interaction;
 use super::law::Delassus;
 use crate::observe::ContactStatus;
 use crate::world::bed::{Bed, Other};
@@ -27,7 +27,7 @@ impl Solver {
                 } else {
                     ra
                 };
-                self.contacts.push(Contact {
+                self.contacts.push(Interaction {
                     key: (a as u64) << 34 | bcode << 2 | image,
                     a: a as u32,
                     b,

@@ -281,7 +281,7 @@ impl Solver {
     }
 
     /// The law residual of one contact (see `law_residual`).
-    pub(super) fn contact_residual(&self, c: &super::Contact) -> f64 {
+    pub(super) fn contact_residual(&self, c: &super::Interaction) -> f64 {
         let law = &self.params.law;
         let closing = &law.frictionless();
         {

@@ -1,7 +1,7 @@
 //! Nonlinear Gauss–Seidel (`cd.solver = "nlgs"`, the paper's method):
 //! sweeps of exact local solves, its best iterate, its stopping rule.
 
-use super::contact::{Contact, push_impulse};
+use super::contact::{Interaction, push_impulse};
 use super::law::{self, Local};
 use super::{Norm, Solver};
 use crate::observe::{CdSweepView, ContactStatus, Observer};
@@ -17,7 +17,13 @@ pub(super) struct Snapshot {
 }
 
 impl Snapshot {
-    pub(super) fn take(&mut self, residual: f64, v: &[DVec2], omega: &[f64], contacts: &[Contact]) {
+    pub(super) fn take(
+        &mut self,
+        residual: f64,
+        v: &[DVec2],
+        omega: &[f64],
+        contacts: &[Interaction],
+    ) {
         self.residual = residual;
         self.v.clear();
         self.v.extend_from_slice(v);
@@ -27,7 +33,7 @@ impl Snapshot {
         self.r.extend(contacts.iter().map(|c| (c.r, c.status)));
     }
 
-    pub(super) fn restore(&self, v: &mut [DVec2], omega: &mut [f64], contacts: &mut [Contact]) {
+    pub(super) fn restore(&self, v: &mut [DVec2], omega: &mut [f64], contacts: &mut [Interaction]) {
         v.copy_from_slice(&self.v);
         omega.copy_from_slice(&self.omega);
         for (c, &(r, s)) in contacts.iter_mut().zip(&self.r) {

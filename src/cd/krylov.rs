@@ -17,14 +17,14 @@
 //! 90° is +0.003 ± 0.013 over seeds 1–4, `granrec bench`.) A rolling
 //! contact sits at its bound with its torque not a CG unknown, so a step
 //! that unloads it is blocked at once (α = 0); letting the torque follow
-//! the normal impulse inside the step was tried and cost more (docs/physics.md).
+//! the normal impulse inside the step was tried and cost more (docs/history.md, "For Gauss–Seidel").
 
-use super::{Contact, Solver};
+use super::{Interaction, Solver};
 use crate::observe::ContactStatus;
 use glam::DVec2;
 
 /// Which rows of a contact are unknowns (normal, tangential, rolling).
-fn rows(c: &Contact, rolling_row: bool) -> [bool; 3] {
+fn rows(c: &Interaction, rolling_row: bool) -> [bool; 3] {
     match c.status {
         ContactStatus::Stick if c.frictional => [true, true, rolling_row],
         ContactStatus::Rolling if c.frictional => [true, true, false],
@@ -115,7 +115,7 @@ impl Solver {
                 .map(|(a, b)| a[0] * b[0] + a[1] * b[1] + a[2] * b[2])
                 .sum()
         };
-        let worst = |r: &[[f64; 3]], contacts: &[Contact]| -> f64 {
+        let worst = |r: &[[f64; 3]], contacts: &[Interaction]| -> f64 {
             r.iter()
                 .zip(contacts)
                 .map(|(r, c)| r[0].abs().max(r[1].abs()).max((r[2] * c.r_roll).abs()))

@@ -52,7 +52,7 @@ pub use diagnostics::{CdStats, StageTimes, StepStats};
 pub use newton::NewtonReport;
 pub use settle::{REST_STEPS, at_rest, settle, settle_until};
 
-use contact::{Contact, local_velocity, push_impulse};
+use contact::{Interaction, local_velocity, push_impulse};
 use gauss_seidel::Snapshot;
 
 use crate::observe::{CdContactView, ContactStatus};
@@ -160,7 +160,7 @@ pub struct CdParams {
     /// most `projection_sweeps` (1000) sweeps. Positions converge as
     /// slowly along a chain as velocities do: at 50 sweeps, loaded
     /// contacts were left with gaps of up to 1e-3 d, whose closing targets
-    /// then over-determined the next step (docs/physics.md).
+    /// then over-determined the next step (docs/history.md, "Projection variants").
     pub projection_tolerance: f64,
     pub projection_sweeps: u32,
     /// Gap projection, direct phase (`projection.rs`; Newton solver with
@@ -268,7 +268,7 @@ pub struct Solver {
     pub phi: Vec<f64>,
     inv_m: Vec<f64>,
     inv_i: Vec<f64>,
-    contacts: Vec<Contact>,
+    contacts: Vec<Interaction>,
     /// Last step's impulses and statuses by contact key (the warm start).
     warm: Vec<(u64, [f64; 3], ContactStatus)>,
     /// Free velocities of the current step (gravity and barrier applied).
@@ -424,12 +424,12 @@ impl Solver {
     }
 
     #[inline]
-    fn local_velocity(&self, c: &Contact) -> [f64; 3] {
+    fn local_velocity(&self, c: &Interaction) -> [f64; 3] {
         local_velocity(c, &self.v, &self.omega)
     }
 
     #[inline]
-    fn apply(&mut self, c: &Contact, d: [f64; 3]) {
+    fn apply(&mut self, c: &Interaction, d: [f64; 3]) {
         push_impulse(&mut self.v, &mut self.omega, &self.inv_m, &self.inv_i, c, d);
     }
 }

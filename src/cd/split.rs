@@ -42,7 +42,7 @@
 
 mod bed;
 
-use super::contact::Contact;
+use super::contact::Interaction;
 use super::law::Delassus;
 use super::{Snapshot, Solver, StepStats};
 use crate::observe::Observer;
@@ -250,7 +250,7 @@ impl Solver {
         // A contact that locks rotation (an untied rolling row) holds a
         // disk alone; one that does not (no rolling row, or one at its
         // bound) holds it with another.
-        let weight = |c: &Contact| {
+        let weight = |c: &Interaction| {
             if self.bed_row_kinds(c).1 && self.tie(c) == 0 {
                 2
             } else {
@@ -263,7 +263,7 @@ impl Solver {
         sp.held.extend((0..nb).map(|i| self.inv_m[i] == 0.0));
         sp.count.clear();
         sp.count.resize(nb, 0);
-        let loaded = |c: &Contact| c.r[0] > 0.0;
+        let loaded = |c: &Interaction| c.r[0] > 0.0;
         super::contact::contacts_by_body(&self.contacts, nb, loaded, &mut sp.start, &mut sp.list);
         sp.queue.clear();
         // Seeds: the fixed bodies' contacts and the floor's.

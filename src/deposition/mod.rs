@@ -42,14 +42,6 @@ pub struct Relaxation {
     pub moved_fraction: f64,
 }
 
-/// Contact tolerance used by the metrics for a method (see docs/physics.md).
-pub fn metric_contact_tol(scene: &Scene) -> f64 {
-    match scene.method {
-        Method::Ca => CaParams::from_scene(scene).contact_tol,
-        Method::Cd | Method::CaRelax => 1e-3 * scene.diameter(),
-    }
-}
-
 /// Runs a validated scene with the given observer.
 pub fn run<O: Observer>(scene: &Scene, obs: &mut O) -> Result<RunOutput> {
     run_on(scene, None, obs)
@@ -92,7 +84,7 @@ pub fn run_on<O: Observer>(scene: &Scene, input: Option<Bed>, obs: &mut O) -> Re
     };
     let wall_s = t0.elapsed().as_secs_f64();
     obs.run_finished(&bed);
-    let metrics = metrics::measure(&bed, scene.diameter(), metric_contact_tol(scene));
+    let metrics = metrics::measure(&bed, scene.diameter(), metrics::metric_contact_tol(scene));
     let relax = before.map(|b| {
         let d = scene.diameter();
         let disp: Vec<f64> = (b.n_fixed..b.len())

@@ -27,15 +27,14 @@
 use crate::observe::{CaRule, CdContactView, CdStepView, CdSweepView, ContactStatus, Observer};
 use crate::scene::Scene;
 use crate::world::bed::{Bed, Other};
-use anyhow::{Context, Result};
+use anyhow::Result;
 use glam::DVec2;
 use rerun::RecordingStream;
-use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 /// How much a recording holds.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, clap::ValueEnum, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, serde::Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Level {
     /// One frame per deposited disk: the bed, the running metrics.
@@ -47,180 +46,24 @@ pub enum Level {
     Iterations,
 }
 
-/// The recording flags, matching `rerun::clap::RerunArgs` (`--save`,
-/// `--spawn`, `--connect`, `--stdout`) except that no flag means headless:
-/// no stream is created at all.
-#[derive(clap::Args, Debug, Clone, Default)]
-pub struct RecordArgs {
-    /// Save the recording to an .rrd file.
-    #[arg(long, value_name = "PATH")]
-    pub save: Option<PathBuf>,
-    /// Start a Rerun viewer (`rerun` on PATH) and stream to it.
-    #[arg(long)]
-    pub spawn: bool,
-    /// Stream to a running viewer (default rerun+http://127.0.0.1:9876/proxy).
-    #[arg(long, value_name = "URL", num_args = 0..=1, default_missing_value = "rerun+http://127.0.0.1:9876/proxy")]
-    pub connect: Option<String>,
-    /// Write the recording to standard output (pipe it into `rerun -`).
-    #[arg(long)]
-    pub stdout: bool,
-    /// Open the recording following the latest data (the default for
-    /// --spawn and --connect) instead of paused at the start.
-    #[arg(long)]
-    pub follow: bool,
-    /// Detail of the recording [default: steps].
-    #[arg(long, value_enum, value_name = "LEVEL")]
-    pub record: Option<Level>,
-}
+impl Level {
+    /// Every level, in order.
+    pub const ALL: [Level; 3] = [Level::Particles, Level::Steps, Level::Iterations];
 
-impl RecordArgs {
-    pub fn wanted(&self) -> bool {
-        self.save.is_some() || self.spawn || self.connect.is_some() || self.stdout
-    }
-
-    pub fn level(&self) -> Level {
-        self.record.unwrap_or(Level::Steps)
-    }
-
-    /// Opens the stream described by the flags, with the granrec blueprint.
-    pub fn open(&self, scene: &Scene) -> Result<RecordingStream> {
-        let id = format!(
-            "granrec-{}-{}-{}",
-            scene.method.name(),
-            scene.theta_c_deg,
-            scene.seed()
-        );
-        let follow = self.follows();
-        self.open_with(id, blueprint(follow))
-    }
-
-    /// Whether the viewer should follow the latest data (live viewing, or
-    /// `--follow`).
-    pub fn follows(&self) -> bool {
-        self.follow || self.spawn || self.connect.is_some()
-    }
-
-    /// Opens the stream described by the flags with recording id `id` and
-    /// layout `bp`.
-    pub fn open_with(
-        &self,
-        id: String,
-        bp: rerun::blueprint::Blueprint,
-    ) -> Result<RecordingStream> {
-        let n = [
-            self.save.is_some(),
-            self.spawn,
-            self.connect.is_some(),
-            self.stdout,
-        ]
-        .iter()
-        .filter(|&&b| b)
-        .count();
-        anyhow::ensure!(n == 1, "choose one of --save, --spawn, --connect, --stdout");
-        let b = rerun::RecordingStreamBuilder::new("granrec")
-            .recording_id(id)
-            .with_blueprint(bp);
-        let rec = if let Some(p) = &self.save {
-            // Fail now, with a clear message, rather than in the sink's thread.
-            std::fs::File::create(p)
-                .with_context(|| format!("cannot write recording {}", p.display()))?;
-            b.save(p)
-                .with_context(|| format!("cannot write recording {}", p.display()))?
-        } else if self.spawn {
-            b.spawn().context(
-                "cannot spawn the Rerun viewer (is `rerun` on PATH? pip install rerun-sdk)",
-            )?
-        } else if let Some(url) = &self.connect {
-            b.connect_grpc_opts(url.clone())
-                .with_context(|| format!("cannot connect to {url}"))?
-        } else {
-            b.stdout().context("cannot record to stdout")?
-        };
-        rec.set_log_time_enabled(false);
-        Ok(rec)
+    /// The level's name on the command line and in reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            Level::Particles => "particles",
+            Level::Steps => "steps",
+            Level::Iterations => "iterations",
+        }
     }
 }
 
-/// The layout the recording opens with: the bed beside the time series and
-/// the event log, paused at the start of the `particle` timeline (or
-/// following the latest data, for live viewing).
-pub fn blueprint(follow: bool) -> rerun::blueprint::Blueprint {
-    use rerun::blueprint::{
-        Blueprint, Horizontal, Spatial2DView, TextLogView, TimePanel, TimeSeriesView, Vertical,
-        components::PlayState,
-    };
-    Blueprint::new(Horizontal::new([
-        Spatial2DView::new("bed").with_origin("/world").into(),
-        Vertical::new([
-            TimeSeriesView::new("metrics")
-                .with_origin("/metrics")
-                .into(),
-            TimeSeriesView::new("solver").with_origin("/solver").into(),
-            TextLogView::new("events").with_origin("/log").into(),
-        ])
-        .into(),
-    ]))
-    .with_time_panel(
-        TimePanel::new()
-            .with_timeline("particle")
-            .with_play_state(if follow {
-                PlayState::Following
-            } else {
-                PlayState::Paused
-            }),
-    )
-}
+mod blueprint;
+mod observer;
 
-/// The layout of a comparison (`granrec compare`): the beds of the methods
-/// side by side (`ca/world`, `cd/world`, …) above one plot each of ρ, z and
-/// a of every method against the number of disks, and the event logs; on
-/// the shared `particle` timeline, so both beds show the same number of
-/// disks.
-pub fn compare_blueprint(methods: &[&str], follow: bool) -> rerun::blueprint::Blueprint {
-    use rerun::blueprint::{
-        Blueprint, BlueprintPanel, Horizontal, SelectionPanel, Spatial2DView, TextLogView,
-        TimePanel, TimeSeriesView, Vertical,
-        components::{PanelState, PlayState},
-    };
-    let beds = methods.iter().map(|m| {
-        Spatial2DView::new(*m)
-            .with_origin(format!("/{m}/world"))
-            .into()
-    });
-    let plot = |title: &str, entity: &str| {
-        TimeSeriesView::new(title)
-            .with_origin("/")
-            .with_contents(methods.iter().map(|m| format!("+ /{m}/metrics/{entity}")))
-            .into()
-    };
-    Blueprint::new(Vertical::new([
-        Horizontal::new(beds).into(),
-        Horizontal::new([
-            plot("ρ against disks", "rho"),
-            plot("z against disks", "z"),
-            plot("a against disks", "anisotropy"),
-            TextLogView::new("events")
-                .with_origin("/")
-                .with_contents(methods.iter().map(|m| format!("+ /{m}/log/**")))
-                .into(),
-        ])
-        .into(),
-    ]))
-    // The beds and plots get the window; the blueprint, selection and time
-    // panels open collapsed (the time panel to its timeline bar).
-    .with_blueprint_panel(BlueprintPanel::new().with_state(PanelState::Collapsed))
-    .with_selection_panel(SelectionPanel::new().with_state(PanelState::Collapsed))
-    .with_time_panel(
-        TimePanel::new()
-            .with_state(PanelState::Collapsed)
-            .with_timeline("particle")
-            .with_play_state(if follow {
-                PlayState::Following
-            } else {
-                PlayState::Paused
-            }),
-    )
-}
+pub use blueprint::{blueprint, compare_blueprint};
 
 const FROZEN: [u8; 3] = [150, 150, 165];
 const MOVING: [u8; 3] = [255, 140, 0];
@@ -274,6 +117,8 @@ pub struct Recorder {
     rec: RecordingStream,
     level: Level,
     d: f64,
+    /// The contact tolerance of the run's metrics (`metric_contact_tol`).
+    contact_tol: f64,
     rest_speed: f64,
     step: u64,
     sweep: u64,
@@ -336,6 +181,7 @@ impl Recorder {
             rec,
             level,
             d: scene.diameter(),
+            contact_tol: crate::analysis::metrics::metric_contact_tol(scene),
             rest_speed: scene.release.rest_speed,
             step: 0,
             sweep: 0,
@@ -495,263 +341,4 @@ impl Recorder {
 
 fn rgb(c: [u8; 3]) -> rerun::Color {
     rerun::Color::from_rgb(c[0], c[1], c[2])
-}
-
-impl Observer for Recorder {
-    fn run_started(&mut self, scene: &Scene, bed: &Bed) {
-        // A run starts at time zero on every timeline, also after another
-        // run in the same stream (`granrec compare`).
-        self.rec.reset_time();
-        self.deposited_at.clone_from(&bed.pos);
-        let w = (bed.width / self.d) as f32;
-        let top = -((scene.count() as f64 / scene.box_.width_d) * 1.6 + 4.0) as f32;
-        let walls = rerun::LineStrips2D::new([vec![[0.0, top], [0.0, 0.0], [w, 0.0], [w, top]]])
-            .with_colors([rgb([80, 80, 90])])
-            .with_radii([0.02f32]);
-        let r = self.log_static("world/box", &walls);
-        self.check(r);
-        if bed.n_fixed > 0 {
-            let subs: Vec<[f32; 2]> = (0..bed.n_fixed).map(|i| self.p(bed.pos[i])).collect();
-            let r = self.log_static(
-                "world/substrate",
-                &rerun::Points2D::new(subs)
-                    .with_radii([(bed.radius[0] / self.d) as f32])
-                    .with_colors([rgb(SUBSTRATE)]),
-            );
-            self.check(r);
-        }
-        let text = format!(
-            "granrec {}: method {}, θc = {}°, {} disks, width {} d, seed {}",
-            env!("CARGO_PKG_VERSION"),
-            scene.method.name(),
-            scene.theta_c_deg,
-            scene.count(),
-            scene.box_.width_d,
-            scene.seed()
-        );
-        let r = self.log_static("log/scene", &rerun::TextLog::new(text));
-        self.check(r);
-    }
-
-    fn disk_released(&mut self, particle: usize, at: DVec2) {
-        self.particle = particle;
-        self.logged.particles += 1;
-        self.rec.set_time_sequence("particle", particle as i64);
-        self.path.clear();
-        self.path.push(self.p(at));
-        self.falling = true;
-        if self.level >= Level::Steps {
-            let r = self.log(
-                "log/release",
-                &rerun::TextLog::new(format!(
-                    "disk {particle} released at x = {:.4} d, y = {:.4} d",
-                    at.x / self.d,
-                    at.y / self.d
-                )),
-            );
-            self.check(r);
-            self.log_falling(self.p(at), RELEASED);
-        }
-    }
-
-    fn disk_landed(&mut self, _particle: usize, at: DVec2) {
-        self.path.push(self.p(at));
-    }
-
-    fn ca_step(&mut self, particle: usize, rule: &CaRule, at: DVec2) {
-        self.path.push(self.p(at));
-        if self.level < Level::Steps {
-            return;
-        }
-        self.time_step();
-        let text = match rule {
-            CaRule::Stick { on, theta } => format!(
-                "disk {particle}: sticks on {on:?} at θ = {:.2}°",
-                theta.to_degrees()
-            ),
-            CaRule::LocalMinimum { left, right } => {
-                format!("disk {particle}: local minimum between {left:?} and {right:?}")
-            }
-            CaRule::Floor => format!("disk {particle}: rests on the floor"),
-            CaRule::Rotate {
-                pivot,
-                from,
-                to,
-                hit,
-            } => format!(
-                "disk {particle}: rotates around {pivot} from {:.2}° to {:.2}°, {}",
-                from.to_degrees(),
-                to.to_degrees(),
-                hit.map_or("reaching the horizontal".to_string(), |h| format!(
-                    "meeting {h:?}"
-                ))
-            ),
-            CaRule::FallAgain { .. } => {
-                format!("disk {particle}: reached the horizontal, falls again")
-            }
-        };
-        let color = if rule.is_freeze() { FROZEN } else { RELEASED };
-        let p = self.p(at);
-        self.log_falling(p, color);
-        let r = self.log(
-            "world/falling/path",
-            &rerun::LineStrips2D::new([self.path.clone()])
-                .with_radii([0.03f32])
-                .with_colors([rgb(RELEASED)]),
-        );
-        self.check(r);
-        let r = self.log(
-            "log/ca",
-            &rerun::TextLog::new(text).with_level(rule.label()),
-        );
-        self.check(r);
-    }
-
-    fn disk_deposited(&mut self, particle: usize, bed: &Bed) {
-        self.falling = false;
-        for i in self.deposited_at.len()..bed.len() {
-            self.deposited_at.push(bed.pos[i]);
-        }
-        self.rec.set_time_sequence("particle", particle as i64);
-        if self.level >= Level::Steps {
-            // The disk now belongs to the bed: no falling disk until the next.
-            let r = self.log("world/falling", &rerun::Clear::recursive());
-            self.check(r);
-        }
-        let colors = (self.colors.len() == bed.n_deposited()).then(|| self.colors.clone());
-        self.log_bed(bed, colors);
-        if !self.contacts.is_empty() {
-            let contacts = std::mem::take(&mut self.contacts);
-            self.log_contacts(bed, &contacts);
-            self.contacts = contacts;
-        }
-        if particle % self.metrics_every == 0 {
-            let m = crate::analysis::metrics::measure(bed, self.d, 1e-3 * self.d);
-            if let Some(rho) = m.rho {
-                let r = self.log("metrics/rho", &rerun::Scalars::new([rho]));
-                self.check(r);
-            }
-            let r = self.log("metrics/z", &rerun::Scalars::new([m.z]));
-            self.check(r);
-            let r = self.log("metrics/anisotropy", &rerun::Scalars::new([m.anisotropy]));
-            self.check(r);
-        }
-    }
-
-    fn wants_cd_contacts(&self) -> bool {
-        true
-    }
-
-    fn cd_step(&mut self, v: &CdStepView) {
-        let bed = v.bed;
-        // Keep the state of this step: the frame logged when the disk is
-        // deposited shows it.
-        self.colors = state_colors(v, self.rest_speed, &self.deposited_at, self.d);
-        self.contacts.clear();
-        self.contacts.extend_from_slice(v.contacts);
-        if self.level < Level::Steps {
-            return;
-        }
-        self.time_step();
-        self.rec.set_duration_secs("sim_time", v.sim_time);
-        for (name, x) in [
-            ("solver/sweeps", v.sweeps as f64),
-            ("solver/residual", v.residual),
-            ("solver/law_residual", v.law_residual),
-            ("solver/kinetic_energy", v.kinetic_energy),
-            ("solver/max_speed", v.max_speed),
-        ] {
-            let r = self.log(name, &rerun::Scalars::new([x]));
-            self.check(r);
-        }
-        let newest = bed.len() - 1;
-        if self.falling {
-            let p = self.p(bed.pos[newest]);
-            self.path.push(p);
-            self.log_falling(p, RELEASED);
-        }
-        // The whole bed is logged again only once some disk has moved by
-        // BED_FRAME_MOVE since the last frame (every step at `iterations`):
-        // a creeping bed does not cost a frame per step.
-        let moved = (bed.n_fixed..bed.len()).any(|i| {
-            self.framed
-                .get(i)
-                .is_none_or(|q| (bed.pos[i] - *q).length() > BED_FRAME_MOVE * self.d)
-        });
-        if moved || self.level >= Level::Iterations {
-            let colors = self.colors.clone();
-            self.log_bed(bed, Some(colors));
-        }
-        if self.level >= Level::Iterations {
-            let contacts = std::mem::take(&mut self.contacts);
-            self.log_contacts(bed, &contacts);
-            self.contacts = contacts;
-        }
-    }
-
-    fn wants_cd_sweeps(&self) -> bool {
-        self.level >= Level::Iterations
-    }
-
-    fn cd_sweep(&mut self, v: &CdSweepView) {
-        self.sweep += 1;
-        self.logged.sweeps += 1;
-        self.rec.set_time_sequence("sweep", self.sweep as i64);
-        let r = self.log("solver/gs_residual", &rerun::Scalars::new([v.residual]));
-        self.check(r);
-    }
-
-    fn cd_newton_iteration(&mut self, _step: u64, it: &crate::observe::NewtonIteration) {
-        if self.level < Level::Iterations {
-            return;
-        }
-        self.logged.newton_iterations += 1;
-        self.rec
-            .set_time_sequence("newton_iteration", self.logged.newton_iterations as i64);
-        let r = self.log(
-            "solver/newton/residual",
-            &rerun::Scalars::new([it.residual]),
-        );
-        self.check(r);
-        let r = self.log(
-            "solver/newton/status_changes",
-            &rerun::Scalars::new([it.status_changes as f64]),
-        );
-        self.check(r);
-        let r = self.log(
-            "solver/newton/step_length",
-            &rerun::Scalars::new([it.step_length]),
-        );
-        self.check(r);
-    }
-
-    fn phase(&mut self, name: &str, _bed: &Bed) {
-        let r = self.log("log/events", &rerun::TextLog::new(name.to_string()));
-        self.check(r);
-    }
-
-    fn run_finished(&mut self, bed: &Bed) {
-        // The final bed at rest, each disk shaded by how far it moved since
-        // its deposition (all grey for CA; the rearrangements for CD).
-        let colors = (bed.n_fixed..bed.len())
-            .map(|i| {
-                rgb(shifted(
-                    &self.deposited_at,
-                    i,
-                    bed.pos[i],
-                    self.d,
-                    bed.width,
-                ))
-            })
-            .collect();
-        self.log_bed(bed, Some(colors));
-        let r = self.log("log/events", &rerun::TextLog::new("run finished"));
-        self.check(r);
-    }
-
-    fn should_stop(&self) -> bool {
-        self.stop
-            .as_ref()
-            .is_some_and(|f| f.load(Ordering::Relaxed))
-    }
 }

@@ -129,8 +129,8 @@ fn groups(suite: Suite) -> Vec<Group> {
         Suite::Scaling => {
             // The 90° limit (every contact stuck) to 4000 disks, and the
             // paper's main angle to 2000: there the Newton solver took
-            // 1601 s of CPU (its hard steps multiply, docs/physics.md,
-            // "Where it stands"), so 4000 disks would take hours.
+            // 1601 s of CPU (its hard steps multiply, docs/choices.md,
+            // "The Newton step solver and its split"), so 4000 disks would take hours.
             // Gauss–Seidel up to 500 disks.
             let at = |theta_c: f64, sizes: &'static [usize]| {
                 sizes

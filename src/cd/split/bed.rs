@@ -3,7 +3,7 @@
 //! the conjugate gradients preconditioned by it.
 
 use super::super::block_llt::BlockLlt;
-use super::super::contact::Contact;
+use super::super::contact::Interaction;
 use super::super::{Solver, StepStats};
 use super::{NONE, Split};
 use crate::world::bed::Other;
@@ -61,7 +61,7 @@ type Rows = [[f64; 3]; 3];
 /// `rows.0`, `rows.1`: whether the contact has a tangential and a rolling
 /// row (the rows it lacks are zero: their impulses stay zero).
 fn bed_rows(
-    c: &Contact,
+    c: &Interaction,
     rows: (bool, bool),
     tie: f64,
     a_moves: bool,
@@ -348,7 +348,7 @@ impl Solver {
 
     /// The tie of a loaded contact: the sign of its torque if its rolling
     /// row is at its bound (to a relative 1e-9), else 0.
-    pub(super) fn tie(&self, c: &Contact) -> i8 {
+    pub(super) fn tie(&self, c: &Interaction) -> i8 {
         let law = &self.params.law;
         let bound = law.mu_r * c.r_roll * c.r[0];
         if law.mu_r.is_finite()
@@ -363,7 +363,7 @@ impl Solver {
 
     /// Whether contact `c` has a tangential and a rolling row in this step
     /// (the Newton solver's rule).
-    pub(super) fn bed_row_kinds(&self, c: &Contact) -> (bool, bool) {
+    pub(super) fn bed_row_kinds(&self, c: &Interaction) -> (bool, bool) {
         let law = &self.params.law;
         (
             c.frictional && law.mu_s > 0.0,

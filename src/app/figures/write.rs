@@ -1,0 +1,299 @@
+//! Every figure of the paper from the groups: which curve goes in which
+//! figure, with its axes, ranges and regime lines.
+
+use super::*;
+
+pub(super) fn write_into(
+    gs: &[Group],
+    out: &Path,
+    bar: &indicatif::ProgressBar,
+) -> Result<Vec<String>> {
+    let gs = gs.to_vec();
+    let methods: Vec<String> = {
+        let mut m: Vec<String> = gs.iter().map(|g| g.method.clone()).collect();
+        m.dedup();
+        m.sort();
+        m.dedup();
+        m
+    };
+    let mut written = Vec::new();
+    let by_theta = |f: &dyn Fn(&Group) -> Stat| -> Vec<Series> {
+        methods
+            .iter()
+            .map(|m| {
+                (
+                    m.to_uppercase(),
+                    gs.iter()
+                        .filter(|g| &g.method == m)
+                        .map(|g| (g.theta_c, f(g)))
+                        .collect(),
+                )
+            })
+            .collect()
+    };
+    let by_rho = |f: &dyn Fn(&Group) -> Stat| -> Vec<Series> {
+        methods
+            .iter()
+            .map(|m| {
+                let mut v: Vec<(f64, Stat)> = gs
+                    .iter()
+                    .filter(|g| &g.method == m && g.rho.mean.is_finite())
+                    .map(|g| (g.rho.mean, f(g)))
+                    .collect();
+                v.sort_by(|a, b| a.0.total_cmp(&b.0));
+                (m.to_uppercase(), v)
+            })
+            .collect()
+    };
+    let regimes = regimes(&gs);
+    let vlines: Vec<(f64, &str)> = [
+        (regimes.chaining_to_branching, "P2→P3 largest"),
+        (regimes.branching_to_piling, "P3→P4 largest"),
+        (regimes.z_reaches_4, "z = 4"),
+    ]
+    .into_iter()
+    .filter_map(|(x, l)| x.map(|x| (x, l)))
+    .collect();
+    let mut emit = |name: &str,
+                    title: &str,
+                    xl: &str,
+                    yl: &str,
+                    series: Vec<Series>,
+                    v: &[(f64, &str)]|
+     -> Result<()> {
+        bar.set_message(name.to_string());
+        bar.inc(1);
+        let png = out.join(format!("{name}.png"));
+        chart(&png, title, xl, yl, &series, v)?;
+        let mut rows = Vec::new();
+        for (s, pts) in &series {
+            for (x, y) in pts {
+                rows.push(vec![
+                    s.to_lowercase(),
+                    x.to_string(),
+                    y.mean.to_string(),
+                    y.sem.to_string(),
+                    y.n.to_string(),
+                ]);
+            }
+        }
+        csv(
+            &out.join(format!("{name}.csv")),
+            &[
+                "method",
+                xl.split(' ').next().unwrap_or("x"),
+                "mean",
+                "sem",
+                "runs",
+            ],
+            &rows,
+        )?;
+        written.push(format!("{name}.png"));
+        written.push(format!("{name}.csv"));
+        Ok(())
+    };
+    let ca_only: Vec<Series> = by_theta(&|g| g.rho)
+        .into_iter()
+        .filter(|s| s.0 == "CA")
+        .collect();
+    if !ca_only.is_empty() {
+        emit(
+            "fig02_rho_theta_ca",
+            "Fig. 2: solid fraction, CA",
+            "theta_c (deg)",
+            "rho",
+            ca_only,
+            &[],
+        )?;
+    }
+    emit(
+        "fig06_rho_theta",
+        "Fig. 6: solid fraction",
+        "theta_c (deg)",
+        "rho",
+        by_theta(&|g| g.rho),
+        &[],
+    )?;
+    emit(
+        "fig07_z_theta",
+        "Fig. 7: coordination",
+        "theta_c (deg)",
+        "z",
+        by_theta(&|g| g.z),
+        &[],
+    )?;
+    emit(
+        "fig08_a_theta",
+        "Fig. 8: anisotropy",
+        "theta_c (deg)",
+        "a",
+        by_theta(&|g| g.a),
+        &[],
+    )?;
+    emit(
+        "fig10_theta1_theta",
+        "Fig. 10: major direction on [0, 90]",
+        "theta_c (deg)",
+        "theta1 (deg)",
+        by_theta(&|g| g.theta1),
+        &[],
+    )?;
+    emit(
+        "fig11_z_rho",
+        "Fig. 11: coordination against solid fraction",
+        "rho",
+        "z",
+        by_rho(&|g| g.z),
+        &vlines,
+    )?;
+    emit(
+        "fig12_a_rho",
+        "Fig. 12: anisotropy against solid fraction",
+        "rho",
+        "a",
+        by_rho(&|g| g.a),
+        &vlines,
+    )?;
+    emit(
+        "fig13_theta1_rho",
+        "Fig. 13: theta1 against solid fraction",
+        "rho",
+        "theta1 (deg)",
+        by_rho(&|g| g.theta1),
+        &vlines,
+    )?;
+    // Fig. 14: P_q(ρ), all methods pooled, one series per q.
+    let mut pooled: Vec<&Group> = gs.iter().filter(|g| g.rho.mean.is_finite()).collect();
+    pooled.sort_by(|a, b| a.rho.mean.total_cmp(&b.rho.mean));
+    let pq: Vec<Series> = (1..=6)
+        .map(|q| {
+            (
+                format!("P{q}"),
+                pooled.iter().map(|g| (g.rho.mean, g.p_q[q])).collect(),
+            )
+        })
+        .collect();
+    {
+        let png = out.join("fig14_pq_rho.png");
+        chart(
+            &png,
+            "Fig. 14: connectivity against solid fraction",
+            "rho",
+            "P_q",
+            &pq,
+            &vlines,
+        )?;
+        let rows: Vec<Vec<String>> = pooled
+            .iter()
+            .map(|g| {
+                [g.method.clone(), g.rho.mean.to_string()]
+                    .into_iter()
+                    .chain(pq_fields(g))
+                    .collect()
+            })
+            .collect();
+        csv(
+            &out.join("fig14_pq_rho.csv"),
+            &["method", "rho", "p0", "p1", "p2", "p3", "p4", "p5", "p6"],
+            &rows,
+        )?;
+        written.push("fig14_pq_rho.png".into());
+        written.push("fig14_pq_rho.csv".into());
+    }
+    // Fig. 15: connectivity diagrams at ρ = 0.5, 0.7, 0.8 (nearest group per method).
+    for target in [0.5, 0.7, 0.8] {
+        let picks: Vec<(String, &Group)> = methods
+            .iter()
+            .filter_map(|m| {
+                gs.iter()
+                    .filter(|g| &g.method == m && g.rho.mean.is_finite())
+                    .min_by(|a, b| {
+                        (a.rho.mean - target)
+                            .abs()
+                            .total_cmp(&(b.rho.mean - target).abs())
+                    })
+                    .map(|g| {
+                        (
+                            format!(
+                                "{} (θc = {}°, ρ = {:.3})",
+                                m.to_uppercase(),
+                                g.theta_c,
+                                g.rho.mean
+                            ),
+                            g,
+                        )
+                    })
+            })
+            .collect();
+        let series: Vec<Series> = picks
+            .iter()
+            .map(|(n, g)| (n.clone(), (0..7).map(|q| (q as f64, g.p_q[q])).collect()))
+            .collect();
+        let name = format!("fig15_connectivity_rho{}", (target * 10.0).round() as i64);
+        let png = out.join(format!("{name}.png"));
+        chart(
+            &png,
+            &format!("Fig. 15: P_q near rho = {target}"),
+            "q",
+            "P_q",
+            &series,
+            &[],
+        )?;
+        let rows: Vec<Vec<String>> = picks
+            .iter()
+            .map(|(_, g)| {
+                [
+                    g.method.clone(),
+                    g.theta_c.to_string(),
+                    g.rho.mean.to_string(),
+                ]
+                .into_iter()
+                .chain(pq_fields(g))
+                .collect()
+            })
+            .collect();
+        csv(
+            &out.join(format!("{name}.csv")),
+            &[
+                "method", "theta_c", "rho", "p0", "p1", "p2", "p3", "p4", "p5", "p6",
+            ],
+            &rows,
+        )?;
+        written.push(format!("{name}.png"));
+        written.push(format!("{name}.csv"));
+    }
+    // Fig. 9: p(θ) at θc = 0.
+    let polar_series: Vec<(String, Vec<f64>)> = gs
+        .iter()
+        .filter(|g| g.theta_c == 0.0)
+        .filter_map(|g| g.p_theta.clone().map(|h| (g.method.to_uppercase(), h)))
+        .collect();
+    if !polar_series.is_empty() {
+        polar(
+            &out.join("fig09_p_theta_polar.png"),
+            "Fig. 9: p(theta) at theta_c = 0",
+            &polar_series,
+        )?;
+        let mut rows = Vec::new();
+        for (m, h) in &polar_series {
+            for (i, p) in h.iter().enumerate() {
+                rows.push(vec![
+                    m.to_lowercase(),
+                    (-85.0 + 5.0 * i as f64).to_string(),
+                    p.to_string(),
+                ]);
+            }
+        }
+        csv(
+            &out.join("fig09_p_theta_polar.csv"),
+            &["method", "theta_deg", "p_per_rad"],
+            &rows,
+        )?;
+        written.push("fig09_p_theta_polar.png".into());
+        written.push("fig09_p_theta_polar.csv".into());
+    }
+    let json = serde_json::to_string_pretty(&regimes)? + "\n";
+    crate::app::output::Sink::create(&out.join("regimes.json"))?.commit(json.as_bytes())?;
+    written.push("regimes.json".into());
+    Ok(written)
+}

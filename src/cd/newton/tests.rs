@@ -1,0 +1,210 @@
+//! Tests of the Newton workspace: the low-rank corrected factor against
+//! new factors, and its sparse row and column operators against the matrix.
+
+use super::{Newton, Row, SolveParams};
+use crate::cd::{NewtonReport, Solver};
+use crate::scene::{Method, Scene, SubstrateKind};
+use crate::world::bed::Bed;
+
+/// A triangular pile on the floor (rows of 8, 7, 6 disks in contact),
+/// and the Newton workspace of its first step, factorized.
+fn pile() -> (Solver, Newton) {
+    let mut s = Scene::default();
+    s.method = Method::Cd;
+    s.theta_c_deg = 40.0;
+    s.substrate.kind = SubstrateKind::Floor;
+    s.box_.width_d = 12.0;
+    let d = s.diameter();
+    let mut bed = Bed::new(&s);
+    let h = 3f64.sqrt() / 2.0;
+    for (row, n) in [8, 7, 6].into_iter().enumerate() {
+        for i in 0..n {
+            let x = 1.0 + i as f64 + 0.5 * row as f64;
+            bed.push(
+                glam::DVec2::new(x * d, (0.5 + h * row as f64) * d),
+                s.radius(),
+            );
+        }
+    }
+    let mut solver = Solver::new(&s, &bed);
+    solver.sync_bodies(&bed);
+    solver.detect(&bed);
+    solver.prepare();
+    solver.free_velocities(&bed);
+    solver.vf.clone_from(&solver.v);
+    solver.wf.clone_from(&solver.omega);
+    solver.warm_start();
+    solver.targets();
+    solver.frictions();
+    let mut nw = Newton {
+        eps: solver.params.regularization,
+        gdt: solver.params.gravity * solver.params.dt,
+        ..Default::default()
+    };
+    nw.setup(&solver, solver.params.impulse_scale);
+    nw.map_to_factor();
+    (solver, nw)
+}
+
+fn rhs(n: usize, seed: u64) -> Vec<f64> {
+    (0..n)
+        .map(|i| ((i as u64 * 2654435761 + seed * 97) % 1000) as f64 / 500.0 - 1.0)
+        .collect()
+}
+
+/// `b = A x` for a known `x`: a right-hand side in the range of the
+/// system, as Newton's are (a random one has components along the
+/// self-stresses, where `A` is only `ε`, and no solver does better than
+/// `1e-16 / ε` of it).
+fn consistent(nw: &mut Newton, seed: u64) -> Vec<f64> {
+    let n = 3 * nw.jac.len();
+    let mut b = vec![0.0; n];
+    nw.apply(&rhs(n, seed), &mut b);
+    b
+}
+
+fn residual(nw: &mut Newton, x: &[f64], b: &[f64]) -> f64 {
+    let mut ax = vec![0.0; x.len()];
+    nw.apply(x, &mut ax);
+    ax.iter()
+        .zip(b)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max)
+}
+
+/// After status changes of every kind and a moved contact, the factor
+/// of the first system corrected by the low-rank update solves the new
+/// system as a factorization of it does.
+#[test]
+fn the_corrected_factor_solves_what_a_new_factor_solves() {
+    let (_solver, mut nw) = pile();
+    let n = 3 * nw.jac.len();
+    let sp = SolveParams {
+        dirty_max: 1000,
+        tol: 1e-13,
+    };
+    let mut rep = NewtonReport::default();
+    let mut x = rhs(n, 1);
+    nw.solve(&mut x, &sp, &mut rep).unwrap();
+    assert_eq!(rep.factorizations, 1);
+    assert!(nw.jac.len() > 30, "{} contacts", nw.jac.len());
+    // Status changes: an equation released, one rolling at its bound, a
+    // contact opened, and a moved contact (its normal turned).
+    let eq: Vec<usize> = (0..nw.rows.len())
+        .filter(|&k| nw.rows[k][2] == Row::Eq)
+        .collect();
+    assert!(eq.len() > 10);
+    nw.rows[eq[2]][2] = Row::Bound(0.8);
+    nw.rows[eq[5]][1] = Row::Off;
+    nw.rows[eq[8]] = [Row::Off; 3];
+    let k = eq[10];
+    for side in &mut nw.jac[k] {
+        side.1[0][0] *= 1.01;
+        side.1[0][1] *= 0.99;
+    }
+    nw.lr_map();
+    assert!(nw.lr_mark(sp.dirty_max));
+    assert!(nw.lr.dirty.len() >= 6, "{} dirty rows", nw.lr.dirty.len());
+    let b = consistent(&mut nw, 2);
+    let bn = b.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let mut corrected = b.clone();
+    nw.lr_solve(&mut corrected).unwrap();
+    // Before refinement: the update itself is the inverse, to the
+    // digits the Woodbury formula keeps around a factor of conditioning
+    // 1/ε (measured 6e-7 of b for a bound row, 4e-10 for a moved
+    // contact).
+    let r = residual(&mut nw, &corrected, &b);
+    assert!(r <= 1e-5 * bn, "unrefined residual {r}");
+    let mut refined = b.clone();
+    assert!(nw.lr_refined(&mut refined, 1e-12 * bn).unwrap());
+    let r = residual(&mut nw, &refined, &b);
+    assert!(r <= 1e-12 * bn, "refined residual {r}");
+    // A new factorization of the changed system gives the same solution.
+    let f = rep.factorizations;
+    nw.has_factor = false;
+    let mut direct = b.clone();
+    nw.solve(&mut direct, &sp, &mut rep).unwrap();
+    assert_eq!(rep.factorizations, f + 1);
+    let xn = direct.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let diff = direct
+        .iter()
+        .zip(&refined)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(diff <= 1e-6 * xn, "solutions differ by {diff} (|x| {xn})");
+}
+
+/// The sparse rows and columns the correction is built from are those
+/// of the operator itself (`Newton::apply` on unit vectors), after
+/// status changes of every kind: each entry, and no entry missed.
+#[test]
+fn sparse_rows_and_columns_are_the_operators() {
+    let (_solver, mut nw) = pile();
+    let eq: Vec<usize> = (0..nw.rows.len())
+        .filter(|&k| nw.rows[k][2] == Row::Eq)
+        .collect();
+    nw.rows[eq[2]][2] = Row::Bound(0.8);
+    nw.rows[eq[3]][1] = Row::Bound(-0.5);
+    nw.rows[eq[5]][1] = Row::Off;
+    nw.rows[eq[8]] = [Row::Off; 3];
+    nw.lr_map();
+    let n = 3 * nw.jac.len();
+    let mut dense = vec![vec![0.0; n]; n];
+    for (c, col) in dense.iter_mut().enumerate() {
+        let mut e = vec![0.0; n];
+        e[c] = 1.0;
+        nw.apply(&e, col);
+    }
+    // Current row `3k + p` is unified row `cur_u[k] + p`.
+    let uni = |i: usize| nw.lr.cur_u[i / 3] + i % 3;
+    // `sparse` (unified indices) against `want(r)` for every current `r`.
+    let agrees = |sparse: &[(usize, f64)], want: &dyn Fn(usize) -> f64, what: &str| {
+        for r in 0..n {
+            let got = sparse.iter().find(|e| e.0 == uni(r)).map_or(0.0, |e| e.1);
+            let w = want(r);
+            assert!(
+                (got - w).abs() <= 1e-12 * w.abs().max(1.0),
+                "{what}, entry {r}: {got} against {w}"
+            );
+        }
+    };
+    let mut checked = 0;
+    for c in 0..n {
+        let column = nw.lr_column_cur(uni(c));
+        agrees(&column, &|r| dense[c][r], &format!("column {c}"));
+        assert!(column.iter().all(|e| e.1 != 0.0), "a stored zero");
+        checked += dense[c].iter().filter(|&&x| x != 0.0).count();
+        agrees(
+            &nw.lr_row_cur(uni(c)),
+            &|r| dense[r][c],
+            &format!("row {c}"),
+        );
+    }
+    assert!(checked > 10 * n / 3, "{checked} nonzero entries");
+}
+
+/// With no change, nothing is dirty and a solve is one pass over the
+/// factor; past `dirty_max` changed rows the system is factorized anew.
+#[test]
+fn an_unchanged_system_reuses_the_factor_and_a_changed_one_past_the_cap_refactors() {
+    let (_solver, mut nw) = pile();
+    let sp = SolveParams {
+        dirty_max: 3,
+        tol: 1e-13,
+    };
+    let mut rep = NewtonReport::default();
+    let mut x = consistent(&mut nw, 3);
+    nw.solve(&mut x, &sp, &mut rep).unwrap();
+    let mut y = consistent(&mut nw, 4);
+    nw.solve(&mut y, &sp, &mut rep).unwrap();
+    assert_eq!((rep.factorizations, nw.lr.dirty.len()), (1, 0));
+    for k in 0..4 {
+        nw.rows[k] = [Row::Off; 3];
+    }
+    let b = consistent(&mut nw, 5);
+    let mut z = b.clone();
+    nw.solve(&mut z, &sp, &mut rep).unwrap();
+    assert_eq!(rep.factorizations, 2, "past the cap: a new factor");
+    let bn = b.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    assert!(residual(&mut nw, &z, &b) <= 1e-9 * bn);
+}
