@@ -2,9 +2,10 @@
 # The gap projection's direct phase (cd.projection_direct = true) against
 # the sweeps alone (false), with the Newton solver (unset, the default
 # takes the phase below θc = 12.5°: cd::projection_direct_by_default)
-# (docs/physics.md, "The projection's direct phase" and "What limits it
-# now"): writes one metrics file per run into this folder, named
-# <variant>-t<θc>-n<disks>-s<seed>.json, variant `direct` or `sweeps`, and
+# (docs/physics.md, "The projection's direct phase"; the measurements that
+# set its default, docs/choices.md, "The projection's direct phase: on
+# below 12.5 degrees"): writes one metrics file per run into this folder,
+# named <variant>-t<θc>-n<disks>-s<seed>.json, variant `direct` or `sweeps`, and
 # the 1600-disk θc = 0 hard case with the direct phase
 # (hard-case-theta0-1600-direct.json). About two CPU-hours in all (the
 # sweeps alone at θc = 0 take minutes a run, the hard case 15 minutes).
