@@ -172,7 +172,6 @@ fn reaching_the_horizontal_with_nothing_there_falls_again() {
     // the horizontal touching nothing new, leaves its pivot and falls.
     let mut s = ca_scene(0.0, 1, 0);
     s.substrate.kind = SubstrateKind::Floor;
-    let d = s.diameter();
     let mut bed = bed_with(&s, &[(5.0, 3.0)], &[]);
     let (p, rules) = drop(&mut bed, &s, 5.3, 1);
     let labels: Vec<&str> = rules.iter().map(|r| r.label()).collect();

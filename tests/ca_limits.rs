@@ -7,7 +7,6 @@ use granrec::analysis::metrics::Fabric;
 use granrec::ca::{self, CaParams};
 use granrec::deposition::{deposit_ca, run};
 use granrec::scene::{Scene, SubstrateKind};
-use granrec::world::bed::Bed;
 use granrec::world::release::{ReleaseSequence, TieBreak};
 
 fn mean(v: &[f64]) -> f64 {
@@ -89,7 +88,7 @@ fn sticking_limit_coordination_anisotropy_and_direction() {
     let exact_t1 = 0.5 * 2f64.atan().to_degrees();
     let (z, a, t1) = (mean(&z), mean(&a), mean(&t1));
     assert!((z - 2.0).abs() < 0.05, "z = {z}");
-    assert!(a >= 2.0 / 3.0 && a <= 2.0 / 3.0 + 0.15, "a = {a}");
+    assert!((2.0 / 3.0..=2.0 / 3.0 + 0.15).contains(&a), "a = {a}");
     assert!(t1 <= exact_t1 && t1 >= exact_t1 - 3.0, "θ1 = {t1}");
 }
 

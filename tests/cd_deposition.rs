@@ -8,7 +8,6 @@ use granrec::cd::{CdStats, Solver, SolverKind, settle};
 use granrec::deposition::run;
 use granrec::observe::{CdStepView, Observer};
 use granrec::scene::{Method, Scene, SubstrateKind};
-use granrec::world::bed::Bed;
 
 fn assert_final_state(what: &str, out: &granrec::deposition::RunOutput, s: &Scene) {
     assert_cd_end_state(what, out, s, 1e-2);

@@ -107,7 +107,6 @@ fn finite_sliding_friction_and_unequal_radii_bound_the_static_angle() {
 #[test]
 fn a_disk_in_a_pocket_is_static_without_rolling_friction() {
     let s = scene(0.0);
-    let d = s.diameter();
     let bed = common::bed_with(
         &s,
         &[(8.0, 3.0), (9.0, 3.0)],

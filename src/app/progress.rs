@@ -97,7 +97,7 @@ impl Observer for RunProgress {
         self.bar.set_message(name.to_string());
     }
     fn cd_step(&mut self, view: &CdStepView) {
-        if self.visible && self.spinning && view.step % 100 == 0 {
+        if self.visible && self.spinning && view.step.is_multiple_of(100) {
             self.bar
                 .set_message(format!("cd relaxation: step {}", view.step));
             self.bar.tick();

@@ -257,10 +257,10 @@ impl Recorder {
     }
 
     fn check(&mut self, r: rerun::RecordingStreamResult<()>) {
-        if let Err(e) = r {
-            if self.error.is_none() {
-                self.error = Some(e.to_string());
-            }
+        if let Err(e) = r
+            && self.error.is_none()
+        {
+            self.error = Some(e.to_string());
         }
     }
 

@@ -130,7 +130,7 @@ impl Observer for Recorder {
             self.log_contacts(bed, &contacts);
             self.contacts = contacts;
         }
-        if particle % self.metrics_every == 0 {
+        if particle.is_multiple_of(self.metrics_every) {
             let m = crate::analysis::metrics::measure(bed, self.d, self.contact_tol);
             if let Some(rho) = m.rho {
                 let r = self.log("metrics/rho", &rerun::Scalars::new([rho]));

@@ -8,7 +8,8 @@ use super::*;
 /// (quantity, method), on a `theta_c` timeline in hundredths of a degree,
 /// with the standard error as its own series.
 pub fn log_curves(groups: &[Group], rec: &rerun::RecordingStream) -> Result<()> {
-    let qs: [(&str, fn(&Group) -> Stat); 4] = [
+    type Quantity = (&'static str, fn(&Group) -> Stat);
+    let qs: [Quantity; 4] = [
         ("rho", |g| g.rho),
         ("z", |g| g.z),
         ("anisotropy", |g| g.a),

@@ -84,7 +84,7 @@ pub(super) fn stale_default(v: &Value) -> Option<String> {
 /// (`unterminated`); only one that is not JSON but begins like a record,
 /// after at least one complete run, is taken for a line torn by an
 /// interrupted run (`torn`). A file that does not exist is empty. A CD run
-/// of granrec 0.1 is refused too ([`stale_default`]).
+/// of granrec 0.1 is refused too (`stale_default`).
 pub fn read_results(path: &Path) -> Result<Results> {
     let f = match std::fs::File::open(path) {
         Ok(f) => f,

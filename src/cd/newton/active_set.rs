@@ -237,18 +237,18 @@ impl Newton {
                 continue;
             }
             for q in 1..3 {
-                if let Row::Bound(c) = self.rows[k][q] {
-                    if c * u[q] > flip {
-                        if single {
-                            if worst.is_none_or(|w| c * u[q] > w.2) {
-                                worst = Some((k, q, c * u[q]));
-                            }
-                            continue;
+                if let Row::Bound(c) = self.rows[k][q]
+                    && c * u[q] > flip
+                {
+                    if single {
+                        if worst.is_none_or(|w| c * u[q] > w.2) {
+                            worst = Some((k, q, c * u[q]));
                         }
-                        self.rows[k][q] = Row::Eq;
-                        from_bound = Some((k, q, c));
-                        changes += 1;
+                        continue;
                     }
+                    self.rows[k][q] = Row::Eq;
+                    from_bound = Some((k, q, c));
+                    changes += 1;
                 }
             }
         }

@@ -24,6 +24,9 @@
 
 use super::{Jac, NONE, Newton, Row};
 
+/// A contact's Jacobian blocks on its (up to) two bodies, as the factor has them.
+type FactorJac = [(usize, Jac); 2];
+
 /// One of the two operators, `A` (current) or `A0` (the factor's).
 struct Op<'a> {
     jac: &'a [[(usize, Jac); 2]],
@@ -140,7 +143,8 @@ impl Newton {
         for uc in 0..nu {
             let k = self.lr.u_cur[uc];
             let base = 3 * uc;
-            let (fr, fj): ([Row; 3], Option<&[(usize, Jac); 2]>) = if uc < nf {
+            // The factor's rows and Jacobian blocks of the contact, if it had it.
+            let (fr, fj): ([Row; 3], Option<&FactorJac>) = if uc < nf {
                 (self.fact_rows[uc], Some(&self.fact_jac[uc]))
             } else {
                 ([Row::Off; 3], None)

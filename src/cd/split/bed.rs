@@ -150,7 +150,7 @@ impl BedFactor {
             }
             self.apply_k(&d, &mut kd);
             let dkd: f64 = d.iter().zip(&kd).map(|(a, b)| a * b).sum();
-            if !(dkd > 0.0) {
+            if dkd.is_nan() || dkd <= 0.0 {
                 break;
             }
             let alpha = rz / dkd;
