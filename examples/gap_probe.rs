@@ -54,14 +54,10 @@ fn main() -> anyhow::Result<()> {
         println!("seed {seed}:{out}");
         gaps.push(rho[1] - rho[0]);
     }
-    let n = gaps.len() as f64;
-    let mean = gaps.iter().sum::<f64>() / n;
-    let var = gaps.iter().map(|g| (g - mean).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
+    let gap = granrec::analysis::stats::Stat::of(&gaps);
     println!(
-        "gap ρ CD − ρ CA at {}°: {mean:.3} ± {:.3} (mean ± standard error, {} seeds)",
-        a[2],
-        (var / n).sqrt(),
-        gaps.len()
+        "gap ρ CD − ρ CA at {}°: {:.3} ± {:.3} (mean ± standard error, {} seeds)",
+        a[2], gap.mean, gap.sem, gap.n
     );
     Ok(())
 }

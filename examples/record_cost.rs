@@ -2,15 +2,11 @@
 //! recorded to an .rrd at each detail level, alternating, with medians of
 //! `REPEATS` runs each, the ratio, and the file sizes.
 //!   cargo run --release --example record_cost -- [CA_DISKS] [CD_DISKS] [REPEATS]
+use granrec::analysis::stats::median;
 use granrec::deposition::run;
 use granrec::record::{Level, Recorder};
 use granrec::scene::{Method, Scene};
 use std::time::Instant;
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
-}
 
 fn main() -> anyhow::Result<()> {
     let a: Vec<usize> = std::env::args()
@@ -48,7 +44,7 @@ fn main() -> anyhow::Result<()> {
                 rec.finish()?;
                 tr.push(t.elapsed().as_secs_f64());
             }
-            let (h, r) = (median(th), median(tr));
+            let (h, r) = (median(&th), median(&tr));
             let mb = std::fs::metadata(&path)?.len() as f64 / 1e6;
             println!(
                 "| {} | {n} | {:?} | {h:.4} | {r:.4} | {:.2} | {mb:.2} |",

@@ -22,12 +22,12 @@ fn main() {
             t1 += out.metrics.theta1_deg;
         }
         let n = rho.len() as f64;
-        let m = rho.iter().sum::<f64>() / n;
-        let sd = (rho.iter().map(|r| (r - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+        let st = granrec::analysis::stats::Stat::of(&rho);
         println!(
-            "{:7.0}  {m:.4}    {:.4}   {:.3}  {:.3}  {:.2}",
+            "{:7.0}  {:.4}    {:.4}   {:.3}  {:.3}  {:.2}",
             10.0 * k as f64,
-            sd / n.sqrt(),
+            st.mean,
+            st.sem,
             z / n,
             a / n,
             t1 / n

@@ -4,14 +4,11 @@ mod common;
 use common::*;
 use glam::DVec2;
 use granrec::analysis::metrics::Fabric;
+use granrec::analysis::stats::mean;
 use granrec::ca::{self, CaParams};
 use granrec::deposition::{deposit_ca, run};
 use granrec::scene::{Scene, SubstrateKind};
 use granrec::world::release::{ReleaseSequence, TieBreak};
-
-fn mean(v: &[f64]) -> f64 {
-    v.iter().sum::<f64>() / v.len() as f64
-}
 
 #[test]
 fn steepest_descent_on_the_contiguous_row_builds_the_triangular_lattice() {
