@@ -972,3 +972,104 @@ fn regimes_are_read_off_where_the_largest_p_q_and_z_cross() {
         assert!((got - want).abs() < 1e-12, "{k} = {got}, want {want}");
     }
 }
+
+/// Fig. 15 on a small CA sweep (30°, 45°, 60°: ρ about 0.63, 0.49, 0.40):
+/// the panel at ρ = 0.5 is at ρ = 0.5 exactly, its P_q the linear
+/// interpolation in ρ of the two groups that bracket 0.5 (recomputed here
+/// from the results file); the panels at 0.7 and 0.8, which no curve
+/// reaches, have no curve (not the nearest group); and a regime boundary no
+/// curve crosses (z = 4, the largest P_q reaching q = 4) is null.
+#[test]
+fn fig15_interpolates_to_the_requested_rho_and_an_uncrossed_boundary_is_absent() {
+    let d = dir("fig15");
+    let res = d.join("res.jsonl");
+    let (ok, err) = granrec(&[
+        "sweep",
+        "--methods",
+        "ca",
+        "--theta-c",
+        "30,45,60",
+        "--seeds",
+        "3",
+        "--particles",
+        "300",
+        "--width",
+        "16",
+        "-q",
+        "--out",
+        res.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    // The groups, by θc: mean ρ, z and P_q over the seeds.
+    let mut groups: std::collections::BTreeMap<i64, (Vec<f64>, Vec<f64>, Vec<[f64; 7]>)> =
+        Default::default();
+    for line in std::fs::read_to_string(&res).unwrap().lines() {
+        let v: Value = serde_json::from_str(line).unwrap();
+        let g = groups
+            .entry(v["theta_c_deg"].as_f64().unwrap() as i64)
+            .or_default();
+        g.0.push(v["rho"].as_f64().unwrap());
+        g.1.push(v["z"].as_f64().unwrap());
+        g.2.push(std::array::from_fn(|q| v["p_q"][q].as_f64().unwrap()));
+    }
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    let summary: Vec<(i64, f64, f64, [f64; 7])> = groups
+        .iter()
+        .map(|(&t, (rho, z, pq))| {
+            let p = std::array::from_fn(|q| mean(&pq.iter().map(|p| p[q]).collect::<Vec<_>>()));
+            (t, mean(rho), mean(z), p)
+        })
+        .collect();
+    let (lo, hi) = (summary[1], summary[0]); // ρ(45°) < 0.5 < ρ(30°)
+    assert!(
+        lo.1 < 0.5 && 0.5 < hi.1,
+        "the sweep must bracket 0.5: {summary:?}"
+    );
+    assert!(summary.iter().all(|g| g.1 < 0.7), "{summary:?}");
+
+    let figs = d.join("figs");
+    let (ok, err) = granrec(&[
+        "figures",
+        res.to_str().unwrap(),
+        "--out",
+        figs.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let rows = |name: &str| -> Vec<Vec<String>> {
+        let text = std::fs::read_to_string(figs.join(name)).unwrap();
+        text.lines()
+            .skip(1)
+            .map(|l| l.split(',').map(str::to_string).collect())
+            .collect()
+    };
+    let at5 = rows("fig15_connectivity_rho5.csv");
+    assert_eq!(at5.len(), 1, "{at5:?}");
+    let r = &at5[0];
+    assert_eq!(r[0], "ca");
+    assert_eq!(r[1].parse::<f64>().unwrap(), 0.5, "the panel's ρ");
+    assert_eq!(
+        (r[2].as_str(), r[3].as_str()),
+        ("30", "45"),
+        "the bracketing groups"
+    );
+    let t = (0.5 - hi.1) / (lo.1 - hi.1);
+    for q in 0..7 {
+        let want = (1.0 - t) * hi.3[q] + t * lo.3[q];
+        let got: f64 = r[4 + q].parse().unwrap();
+        assert!((got - want).abs() < 1e-12, "P_{q} = {got}, want {want}");
+    }
+    // The nearest group would have put a curve here: none reaches 0.7 or 0.8.
+    for name in ["fig15_connectivity_rho7.csv", "fig15_connectivity_rho8.csv"] {
+        assert!(rows(name).is_empty(), "{name}: {:?}", rows(name));
+        let png = std::fs::read(figs.join(name.replace(".csv", ".png"))).unwrap();
+        assert!(png.starts_with(b"\x89PNG"), "{name}: the panel's picture");
+    }
+    // Uncrossed boundaries are absent.
+    let regimes: Value =
+        serde_json::from_str(&std::fs::read_to_string(figs.join("regimes.json")).unwrap()).unwrap();
+    assert!(summary.iter().all(|g| g.2 < 4.0), "{summary:?}");
+    assert!(regimes["z_reaches_4"].is_null(), "{regimes}");
+    let largest = |p: &[f64; 7]| (0..7).max_by(|&a, &b| p[a].total_cmp(&p[b])).unwrap();
+    assert!(summary.iter().all(|g| largest(&g.3) < 4), "{summary:?}");
+    assert!(regimes["branching_to_piling"].is_null(), "{regimes}");
+}

@@ -2,6 +2,7 @@
 //! admits static contact forces ([`statics`]), and the statistics shared by
 //! everything that summarises runs ([`stats`]).
 
+pub mod displacement;
 pub mod metrics;
 pub mod statics;
 pub mod stats;

@@ -10,6 +10,7 @@ pub mod compare;
 pub mod figures;
 pub mod output;
 pub mod packing;
+pub mod picture;
 pub mod progress;
 #[cfg(feature = "rerun")]
 pub mod record_args;

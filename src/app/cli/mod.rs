@@ -37,6 +37,10 @@ pub enum Command {
     Merge(MergeArgs),
     /// The paper's figures (PNG and CSV) from a results file.
     Figures(FiguresArgs),
+    /// Fig. 5 as pictures: one release sequence by CA, the CA packing
+    /// relaxed by CD, and CD, with their contact networks, and the
+    /// relaxation's displacements against depth (PNG and CSV).
+    Picture(PictureArgs),
     /// Benchmark suite: accuracy against time, scaling, effects, recording
     /// (Markdown tables, CSV and a Pareto plot; docs/bench.md is its output).
     Bench(BenchArgs),
@@ -104,6 +108,21 @@ pub struct FiguresArgs {
     #[cfg(feature = "rerun")]
     #[arg(long, value_name = "FILE.rrd")]
     pub save: Option<PathBuf>,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct PictureArgs {
+    /// The scene (its method is ignored: all three are drawn). Without a
+    /// scene file or --particles, 500 disks, as in the paper's Fig. 5.
+    #[command(flatten)]
+    pub flags: SceneFlags,
+    /// Directory for the pictures (created; files of the same names in it
+    /// are replaced, all at once, only when every picture is made).
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// Do not print the displacement profile.
+    #[arg(long, short)]
+    pub quiet: bool,
 }
 
 #[derive(Args, Debug, Clone)]

@@ -210,6 +210,30 @@ pub fn main_with(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
+        Some(Command::Picture(a)) => {
+            let default_size = a.flags.scene.is_none() && a.flags.particles.is_none();
+            let scene = a.flags.scene(|s| {
+                if default_size {
+                    s.disks.count = 500;
+                }
+            })?;
+            let p = crate::app::picture::write_all(&scene, &a.out)?;
+            if !a.quiet {
+                println!("depth (d)  disks  mean displacement (d)  largest (d)  moved > 0.01 d");
+                for b in &p.profile {
+                    println!(
+                        "{:9.0}  {:5}  {:21.4}  {:11.4}  {:14.3}",
+                        b.depth_d, b.disks, b.mean_d, b.max_d, b.moved_fraction
+                    );
+                }
+            }
+            eprintln!(
+                "granrec picture: {} files in {}",
+                p.written.len(),
+                a.out.display()
+            );
+            Ok(())
+        }
         Some(Command::Bench(a)) if a.solvers => {
             use crate::app::bench::solvers::{Suite, run};
             let suite = match (a.scaling, a.quick) {

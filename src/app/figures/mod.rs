@@ -115,6 +115,59 @@ pub fn groups(path: &Path) -> Result<Vec<Group>> {
     Ok(out)
 }
 
+/// `P_q` of one method at a requested ρ (Fig. 15), interpolated linearly in
+/// ρ between two groups adjacent in θc whose mean ρ bracket it: the first
+/// such pair in θc order (ρ(θc) is monotone in the paper's data; where
+/// noise makes it not, the lowest θc bracket is taken). `None` where the
+/// method's groups do not reach that ρ: a panel is never extrapolated.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ConnectivityAt {
+    pub method: String,
+    /// The requested ρ.
+    pub rho: f64,
+    /// θc of the two groups interpolated between (equal for an exact hit).
+    pub theta_c: [f64; 2],
+    /// Interpolated means; the standard error combines the two groups'
+    /// (independent runs) with the interpolation weights.
+    pub p_q: [Stat; 7],
+}
+
+pub fn connectivity_at(groups: &[Group], method: &str, rho: f64) -> Option<ConnectivityAt> {
+    let mut g: Vec<&Group> = groups
+        .iter()
+        .filter(|g| g.method == method && g.rho.mean.is_finite())
+        .collect();
+    g.sort_by(|a, b| a.theta_c.total_cmp(&b.theta_c));
+    if let Some(hit) = g.iter().find(|x| x.rho.mean == rho) {
+        return Some(ConnectivityAt {
+            method: method.to_string(),
+            rho,
+            theta_c: [hit.theta_c; 2],
+            p_q: hit.p_q,
+        });
+    }
+    let w = g.windows(2).find(|w| {
+        let (r0, r1) = (w[0].rho.mean, w[1].rho.mean);
+        (r0 - rho) * (r1 - rho) < 0.0
+    })?;
+    let (g0, g1) = (w[0], w[1]);
+    let t = (rho - g0.rho.mean) / (g1.rho.mean - g0.rho.mean);
+    let p_q = std::array::from_fn(|q| {
+        let (a, b) = (g0.p_q[q], g1.p_q[q]);
+        Stat {
+            mean: (1.0 - t) * a.mean + t * b.mean,
+            sem: (((1.0 - t) * a.sem).powi(2) + (t * b.sem).powi(2)).sqrt(),
+            n: a.n.min(b.n),
+        }
+    });
+    Some(ConnectivityAt {
+        method: method.to_string(),
+        rho,
+        theta_c: [g0.theta_c, g1.theta_c],
+        p_q,
+    })
+}
+
 /// Regime boundaries found from the data.
 #[derive(Clone, Debug, Default, serde::Serialize)]
 pub struct Regimes {

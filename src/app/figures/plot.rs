@@ -20,6 +20,21 @@ pub(crate) fn register_font() {
 
 pub(super) type Series = (String, Vec<(f64, Stat)>);
 
+/// A figure with no curve to draw: its title and why, so the file a user
+/// expects is there and says what is missing instead of inventing data.
+pub(super) fn notice(path: &Path, title: &str, why: &str) -> Result<()> {
+    let root = BitMapBackend::new(path, (720, 480)).into_drawing_area();
+    root.fill(&WHITE)?;
+    root.titled(title, ("sans-serif", 20))?;
+    root.draw(&Text::new(
+        why.to_string(),
+        (60, 220),
+        ("sans-serif", 18).into_font().color(&BLACK),
+    ))?;
+    root.present()?;
+    Ok(())
+}
+
 /// One line chart with error bars: series of (x, y ± sem).
 pub(super) fn chart(
     path: &Path,

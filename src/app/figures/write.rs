@@ -200,62 +200,78 @@ pub(super) fn write_into(
         written.push("fig14_pq_rho.png".into());
         written.push("fig14_pq_rho.csv".into());
     }
-    // Fig. 15: connectivity diagrams at ρ = 0.5, 0.7, 0.8 (nearest group per method).
+    // Fig. 15: connectivity diagrams at ρ = 0.5, 0.7, 0.8, each method's
+    // P_q interpolated to that ρ between its two bracketing groups; a method
+    // whose ρ(θc) does not reach it has no curve (never an extrapolation).
     for target in [0.5, 0.7, 0.8] {
-        let picks: Vec<(String, &Group)> = methods
+        let picks: Vec<ConnectivityAt> = methods
             .iter()
-            .filter_map(|m| {
-                gs.iter()
-                    .filter(|g| &g.method == m && g.rho.mean.is_finite())
-                    .min_by(|a, b| {
-                        (a.rho.mean - target)
-                            .abs()
-                            .total_cmp(&(b.rho.mean - target).abs())
-                    })
-                    .map(|g| {
-                        (
-                            format!(
-                                "{} (θc = {}°, ρ = {:.3})",
-                                m.to_uppercase(),
-                                g.theta_c,
-                                g.rho.mean
-                            ),
-                            g,
-                        )
-                    })
-            })
+            .filter_map(|m| connectivity_at(&gs, m, target))
             .collect();
+        let label = |c: &ConnectivityAt| {
+            if c.theta_c[0] == c.theta_c[1] {
+                format!("{} (θc = {}°)", c.method.to_uppercase(), c.theta_c[0])
+            } else {
+                format!(
+                    "{} (between θc = {}° and {}°)",
+                    c.method.to_uppercase(),
+                    c.theta_c[0],
+                    c.theta_c[1]
+                )
+            }
+        };
         let series: Vec<Series> = picks
             .iter()
-            .map(|(n, g)| (n.clone(), (0..7).map(|q| (q as f64, g.p_q[q])).collect()))
+            .map(|c| (label(c), (0..7).map(|q| (q as f64, c.p_q[q])).collect()))
             .collect();
         let name = format!("fig15_connectivity_rho{}", (target * 10.0).round() as i64);
         let png = out.join(format!("{name}.png"));
-        chart(
-            &png,
-            &format!("Fig. 15: P_q near rho = {target}"),
-            "q",
-            "P_q",
-            &series,
-            &[],
-        )?;
+        let title = format!("Fig. 15: P_q at rho = {target}");
+        if series.is_empty() {
+            notice(
+                &png,
+                &title,
+                &format!("no method's rho(theta_c) reaches rho = {target} in these results"),
+            )?;
+        } else {
+            chart(&png, &title, "q", "P_q", &series, &[])?;
+        }
         let rows: Vec<Vec<String>> = picks
             .iter()
-            .map(|(_, g)| {
+            .map(|c| {
                 [
-                    g.method.clone(),
-                    g.theta_c.to_string(),
-                    g.rho.mean.to_string(),
+                    c.method.clone(),
+                    c.rho.to_string(),
+                    c.theta_c[0].to_string(),
+                    c.theta_c[1].to_string(),
                 ]
                 .into_iter()
-                .chain(pq_fields(g))
+                .chain((0..7).map(|q| c.p_q[q].mean.to_string()))
+                .chain((0..7).map(|q| c.p_q[q].sem.to_string()))
                 .collect()
             })
             .collect();
         csv(
             &out.join(format!("{name}.csv")),
             &[
-                "method", "theta_c", "rho", "p0", "p1", "p2", "p3", "p4", "p5", "p6",
+                "method",
+                "rho",
+                "theta_c_from",
+                "theta_c_to",
+                "p0",
+                "p1",
+                "p2",
+                "p3",
+                "p4",
+                "p5",
+                "p6",
+                "p0_sem",
+                "p1_sem",
+                "p2_sem",
+                "p3_sem",
+                "p4_sem",
+                "p5_sem",
+                "p6_sem",
             ],
             &rows,
         )?;
