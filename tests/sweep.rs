@@ -1001,8 +1001,9 @@ fn fig15_interpolates_to_the_requested_rho_and_an_uncrossed_boundary_is_absent()
     ]);
     assert!(ok, "{err}");
     // The groups, by θc: mean ρ, z and P_q over the seeds.
-    let mut groups: std::collections::BTreeMap<i64, (Vec<f64>, Vec<f64>, Vec<[f64; 7]>)> =
-        Default::default();
+    // θc → the seeds' ρ, z and P_q.
+    type Seeds = (Vec<f64>, Vec<f64>, Vec<[f64; 7]>);
+    let mut groups: std::collections::BTreeMap<i64, Seeds> = Default::default();
     for line in std::fs::read_to_string(&res).unwrap().lines() {
         let v: Value = serde_json::from_str(line).unwrap();
         let g = groups
