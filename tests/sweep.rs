@@ -855,7 +855,21 @@ fn figures_of_a_small_sweep_writes_every_png_and_csv() {
         );
         let csv = std::fs::read_to_string(figs.join(format!("{n}.csv")))
             .unwrap_or_else(|_| panic!("{n}.csv missing"));
-        assert!(csv.lines().count() >= 2, "{n}.csv has no data");
+        if let Some(rho) = n.strip_prefix("fig15_connectivity_rho") {
+            // A panel has a row per method whose ρ(θc) reaches its ρ, at
+            // that ρ (none may: `fig15_interpolates_…` checks the values).
+            let want: f64 = rho.parse::<f64>().unwrap() / 10.0;
+            assert!(
+                csv.starts_with("method,rho,theta_c_from,theta_c_to,"),
+                "{n}.csv"
+            );
+            for row in csv.lines().skip(1) {
+                let r: f64 = row.split(',').nth(1).unwrap().parse().unwrap();
+                assert_eq!(r, want, "{n}.csv: {row}");
+            }
+        } else {
+            assert!(csv.lines().count() >= 2, "{n}.csv has no data");
+        }
     }
     // Both methods appear in the comparison figure's data.
     let f6 = std::fs::read_to_string(figs.join("fig06_rho_theta.csv")).unwrap();

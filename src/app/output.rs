@@ -9,6 +9,44 @@ use anyhow::{Context, Result, bail};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+/// A set of files made whole before any of them reaches the directory
+/// `out`: they are written into a temporary directory beside it (created
+/// up front, so an unwritable place fails before any work), and moved in
+/// by [`Staged::commit`] once every one is written. A failure before that
+/// leaves `out` as it was, not even created.
+pub struct Staged {
+    dir: tempfile::TempDir,
+}
+
+impl Staged {
+    pub fn beside(out: &Path, what: &str) -> Result<Staged> {
+        let parent = match out.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        let dir = tempfile::Builder::new()
+            .prefix(&format!(".granrec-{what}-"))
+            .tempdir_in(&parent)
+            .with_context(|| format!("cannot write into {}", parent.display()))?;
+        Ok(Staged { dir })
+    }
+
+    /// Where the files are written meanwhile.
+    pub fn path(&self) -> &Path {
+        self.dir.path()
+    }
+
+    /// Moves the files `names` into `out` (created if need be).
+    pub fn commit(self, out: &Path, names: &[String]) -> Result<()> {
+        std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+        for name in names {
+            std::fs::rename(self.path().join(name), out.join(name))
+                .with_context(|| format!("cannot write {}", out.join(name).display()))?;
+        }
+        Ok(())
+    }
+}
+
 /// Where an output goes: a file, or standard output for `-`.
 pub enum Sink {
     Stdout,

@@ -9,11 +9,12 @@
 use crate::analysis::displacement::{self, DepthBin};
 use crate::analysis::metrics::metric_contact_tol;
 use crate::app::figures::register_font;
+use crate::app::output::Staged;
 use crate::deposition::{self, RunOutput};
 use crate::observe::CdContactView;
 use crate::scene::{Method, Scene};
 use crate::world::bed::{Bed, Other};
-use anyhow::{Context, Result};
+use anyhow::Result;
 use glam::DVec2;
 use plotters::prelude::*;
 use std::path::Path;
@@ -33,14 +34,7 @@ pub struct Pictures {
 pub fn write_all(scene: &Scene, out: &Path) -> Result<Pictures> {
     register_font();
     // The staging directory first: a bad path costs no run.
-    let parent = match out.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => std::path::PathBuf::from("."),
-    };
-    let stage = tempfile::Builder::new()
-        .prefix(".granrec-picture-")
-        .tempdir_in(&parent)
-        .with_context(|| format!("cannot write into {}", parent.display()))?;
+    let stage = Staged::beside(out, "picture")?;
     let with = |m: Method| {
         let mut s = scene.clone();
         s.method = m;
@@ -122,11 +116,7 @@ pub fn write_all(scene: &Scene, out: &Path) -> Result<Pictures> {
     written.push("fig05b_displacement_profile.csv".into());
     written.push("fig05b_displacement_profile.png".into());
 
-    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
-    for name in &written {
-        std::fs::rename(dir.join(name), out.join(name))
-            .with_context(|| format!("cannot write {}", out.join(name).display()))?;
-    }
+    stage.commit(out, &written)?;
     Ok(Pictures { written, profile })
 }
 

@@ -211,22 +211,10 @@ pub fn write_all(results: &Path, final_out: &Path, progress: bool) -> Result<Vec
     register_font();
     // Read and check the results before creating anything.
     let gs = groups(results)?;
-    let parent = match final_out.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => std::path::PathBuf::from("."),
-    };
-    let stage = tempfile::Builder::new()
-        .prefix(".granrec-figures-")
-        .tempdir_in(&parent)
-        .with_context(|| format!("cannot write into {}", parent.display()))?;
+    let stage = crate::app::output::Staged::beside(final_out, "figures")?;
     let bar = crate::app::progress::counter("figures", progress);
     let written = write_into(&gs, stage.path(), &bar)?;
     bar.finish_and_clear();
-    std::fs::create_dir_all(final_out)
-        .with_context(|| format!("cannot create {}", final_out.display()))?;
-    for name in &written {
-        std::fs::rename(stage.path().join(name), final_out.join(name))
-            .with_context(|| format!("cannot write {}", final_out.join(name).display()))?;
-    }
+    stage.commit(final_out, &written)?;
     Ok(written)
 }

@@ -59,14 +59,31 @@ pub(super) fn chart(
         (a.0.min(p.1), a.1.max(p.1))
     });
     let (dx, dy) = ((x1 - x0).max(1e-6) * 0.05, (y1 - y0).max(1e-6) * 0.1);
-    let root = BitMapBackend::new(path, (720, 480)).into_drawing_area();
+    // The legend goes in the corner that covers none of the data; where
+    // every corner covers some, it goes beside the plot (the picture grows
+    // by its width), so it never hides a curve and the axes keep their range.
+    let labels: Vec<&str> = vlines
+        .iter()
+        .map(|v| v.1)
+        .chain(series.iter().map(|s| s.0.as_str()))
+        .collect();
+    let (bw, bh) = legend_box(&labels);
+    let (xr, yr) = ((x0 - dx, x1 + dx), (y0 - dy, y1 + dy));
+    let (corner, covered) = legend_corner(series, (bw, bh), xr, yr);
+    let side = if covered > 0 {
+        (bw * 640.0) as u32 + 16
+    } else {
+        0
+    };
+    let root = BitMapBackend::new(path, (720 + side, 480)).into_drawing_area();
     root.fill(&WHITE)?;
-    let mut c = ChartBuilder::on(&root)
+    let (plot, beside) = root.split_horizontally(720);
+    let mut c = ChartBuilder::on(&plot)
         .caption(title, ("sans-serif", 20))
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(56)
-        .build_cartesian_2d((x0 - dx)..(x1 + dx), (y0 - dy)..(y1 + dy))?;
+        .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)?;
     c.configure_mesh()
         .x_desc(xlabel)
         .y_desc(ylabel)
@@ -101,14 +118,110 @@ pub(super) fn chart(
                 }),
         )?;
     }
-    c.configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 14))
-        .draw()?;
+    if side == 0 {
+        c.configure_series_labels()
+            .position(corner)
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 14))
+            .draw()?;
+    } else {
+        // Beside the plot, level with its top: the regime lines (grey),
+        // then the curves in their colours.
+        let entries = vlines
+            .iter()
+            .map(|v| (v.1, BLACK.mix(0.35).to_rgba()))
+            .chain(
+                series
+                    .iter()
+                    .enumerate()
+                    .map(|(k, s)| (s.0.as_str(), COLORS[k % COLORS.len()].to_rgba())),
+            );
+        for (k, (label, col)) in entries.enumerate() {
+            let y = 50 + 20 * k as i32;
+            beside.draw(&PathElement::new(
+                vec![(4, y), (22, y)],
+                col.stroke_width(2),
+            ))?;
+            beside.draw(&Text::new(
+                label.to_string(),
+                (28, y - 8),
+                ("sans-serif", 14).into_font().color(&BLACK),
+            ))?;
+        }
+    }
     root.present()
         .with_context(|| format!("writing {}", path.display()))?;
     Ok(())
+}
+
+/// The legend's size as a fraction of the plot area's width and height,
+/// estimated from its labels: about 7 px a character and 20 px a line, on
+/// a plot area of about 640 × 400 px.
+pub(super) fn legend_box(labels: &[&str]) -> (f64, f64) {
+    let chars = labels.iter().map(|l| l.chars().count()).max().unwrap_or(0);
+    (
+        ((chars as f64 * 7.0 + 50.0) / 640.0).min(0.9),
+        ((labels.len() as f64 * 20.0 + 12.0) / 400.0).min(0.9),
+    )
+}
+
+/// The corner of the plot (x and y ranges `x`, `y`) whose legend box of
+/// size `(w, h)` covers the least of the data (its points, their error bars
+/// and the curves between them, sampled), and how many samples it covers;
+/// ties go to the upper right, then upper left, lower right, lower left.
+pub(super) fn legend_corner(
+    series: &[Series],
+    (w, h): (f64, f64),
+    x: (f64, f64),
+    y: (f64, f64),
+) -> (SeriesLabelPosition, usize) {
+    // The data in the unit square (0, 0 lower left).
+    let unit = |px: f64, py: f64| ((px - x.0) / (x.1 - x.0), (py - y.0) / (y.1 - y.0));
+    let mut pts = Vec::new();
+    for (_, s) in series {
+        let line: Vec<(f64, f64)> = s
+            .iter()
+            .filter(|(_, v)| v.mean.is_finite())
+            .map(|(px, v)| unit(*px, v.mean))
+            .collect();
+        for p in s
+            .iter()
+            .filter(|(_, v)| v.mean.is_finite() && v.sem.is_finite())
+        {
+            pts.push(unit(p.0, p.1.mean - p.1.sem));
+            pts.push(unit(p.0, p.1.mean + p.1.sem));
+        }
+        for pair in line.windows(2) {
+            for k in 0..=16 {
+                let t = k as f64 / 16.0;
+                pts.push((
+                    pair[0].0 + t * (pair[1].0 - pair[0].0),
+                    pair[0].1 + t * (pair[1].1 - pair[0].1),
+                ));
+            }
+        }
+        pts.extend(line);
+    }
+    let corners = [
+        (SeriesLabelPosition::UpperRight, (1.0 - w, 1.0 - h)),
+        (SeriesLabelPosition::UpperLeft, (0.0, 1.0 - h)),
+        (SeriesLabelPosition::LowerRight, (1.0 - w, 0.0)),
+        (SeriesLabelPosition::LowerLeft, (0.0, 0.0)),
+    ];
+    let covered = |(cx, cy): (f64, f64)| {
+        pts.iter()
+            .filter(|p| p.0 >= cx && p.0 <= cx + w && p.1 >= cy && p.1 <= cy + h)
+            .count()
+    };
+    let mut best = (SeriesLabelPosition::UpperRight, usize::MAX);
+    for (pos, at) in corners {
+        let n = covered(at);
+        if n < best.1 {
+            best = (pos, n);
+        }
+    }
+    best
 }
 
 /// The seven mean P_q of a group as CSV fields.
@@ -174,4 +287,47 @@ pub(super) fn polar(path: &Path, title: &str, series: &[(String, Vec<f64>)]) -> 
         .draw()?;
     root.present()?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn series(points: &[(f64, f64)]) -> Vec<Series> {
+        let s = points
+            .iter()
+            .map(|&(x, y)| {
+                (
+                    x,
+                    Stat {
+                        mean: y,
+                        sem: 0.0,
+                        n: 1,
+                    },
+                )
+            })
+            .collect();
+        vec![("a curve".to_string(), s)]
+    }
+
+    fn corner(points: &[(f64, f64)]) -> SeriesLabelPosition {
+        let (pos, covered) = legend_corner(&series(points), (0.3, 0.2), (0.0, 1.0), (0.0, 1.0));
+        assert_eq!(covered, 0, "{pos:?}");
+        pos
+    }
+
+    #[test]
+    fn the_legend_goes_where_the_data_are_not() {
+        let name = |p: SeriesLabelPosition| format!("{p:?}");
+        // A curve rising to the upper right: the upper left is free.
+        assert_eq!(name(corner(&[(0.0, 0.0), (1.0, 1.0)])), "UpperLeft");
+        // Falling from the upper left: the upper right is free.
+        assert_eq!(name(corner(&[(0.0, 1.0), (1.0, 0.0)])), "UpperRight");
+        // High across the whole width: a lower corner.
+        assert!(name(corner(&[(0.0, 0.9), (0.5, 0.95), (1.0, 0.9)])).starts_with("Lower"));
+        // A curve through every corner: each covers some of it.
+        let zigzag = series(&[(0.0, 0.0), (0.1, 1.0), (0.9, 0.0), (1.0, 1.0)]);
+        let (_, covered) = legend_corner(&zigzag, (0.3, 0.2), (0.0, 1.0), (0.0, 1.0));
+        assert!(covered > 0);
+    }
 }
