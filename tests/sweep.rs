@@ -687,29 +687,41 @@ fn figures_refuse_to_average_runs_of_different_sizes() {
             "--out",
             figs.to_str().unwrap(),
         ],
-        "mixes runs of different configurations",
+        "mix runs of different configurations",
     );
     assert!(
         err.contains("30 disks, 8.0 d wide") && err.contains("60 disks, 8.0 d wide"),
         "{err}"
     );
     assert!(!figs.exists(), "nothing written");
-    // Of one width but another substrate: refused as well.
+    // Of one size but another substrate: kept apart, each its own series
+    // (the steepest descent on a floor beside the row's lattice), never
+    // averaged together.
     let q = d.join("sub.jsonl");
     small_sweep(&q, &["--theta-c", "0,45", "--seeds", "1"]);
     small_sweep(
         &q,
         &["--theta-c", "0,45", "--seeds", "1", "--substrate", "floor"],
     );
-    refused(
-        &[
-            "figures",
-            q.to_str().unwrap(),
-            "--out",
-            figs.to_str().unwrap(),
-        ],
-        "floor",
-    );
+    let (ok, err) = granrec(&[
+        "figures",
+        q.to_str().unwrap(),
+        "--out",
+        figs.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let runs = content(&q);
+    let csv = std::fs::read_to_string(figs.join("fig06_rho_theta.csv")).unwrap();
+    for (sub, name) in [("row", "ca"), ("floor", "ca floor")] {
+        let rho0 = runs
+            .iter()
+            .find(|r| r["substrate"] == sub && r["theta_c_deg"] == 0.0)
+            .unwrap()["rho"]
+            .as_f64()
+            .unwrap();
+        let row = format!("{name},0,{rho0},");
+        assert!(csv.contains(&row), "no row {row:?} in\n{csv}");
+    }
 }
 
 #[test]

@@ -35,7 +35,8 @@ pub enum Command {
     Sweep(SweepArgs),
     /// Combine shard results files into one canonical results file.
     Merge(MergeArgs),
-    /// The paper's figures (PNG and CSV) from a results file.
+    /// The paper's figures (PNG and CSV) and the claim-by-claim comparison
+    /// with the paper (comparison.md) from one or more results files.
     Figures(FiguresArgs),
     /// Fig. 5 as pictures: one release sequence by CA, the CA packing
     /// relaxed by CD, and CD, with their contact networks, and the
@@ -95,9 +96,10 @@ pub struct BenchArgs {
 
 #[derive(Args, Debug, Clone)]
 pub struct FiguresArgs {
-    /// Results file written by `granrec sweep`.
-    #[arg(value_name = "RESULTS")]
-    pub results: PathBuf,
+    /// Results files written by `granrec sweep` (one or more: for example
+    /// CA and CD of one size; each method and substrate is its own series).
+    #[arg(value_name = "RESULTS", required = true, num_args = 1..)]
+    pub results: Vec<PathBuf>,
     /// Output directory.
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
@@ -158,6 +160,12 @@ pub struct SweepArgs {
     /// Run only the runs with index ≡ i (mod n): `i/n`.
     #[arg(long, value_name = "i/n")]
     pub shard: Option<String>,
+    /// Also decide whether each packing is statically admissible under the
+    /// CD laws (the linear programme of `granrec --statics`; tens of
+    /// seconds for 1000 disks) and record the verdict. Runs already in the
+    /// file are kept as they are.
+    #[arg(long)]
+    pub statics: bool,
     /// Worker threads (default: every core; at most 1024).
     #[arg(long, value_name = "N", value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=1024))]
     pub jobs: Option<usize>,

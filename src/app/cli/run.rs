@@ -171,7 +171,7 @@ fn run_recorded(
 
 /// The sweep's curves against θc as Rerun plots.
 #[cfg(feature = "rerun")]
-fn save_curves(results: &std::path::Path, p: &std::path::Path) -> Result<()> {
+fn save_curves(results: &[std::path::PathBuf], p: &std::path::Path) -> Result<()> {
     use anyhow::Context;
     std::fs::File::create(p).with_context(|| format!("cannot write recording {}", p.display()))?;
     let rec = rerun::RecordingStreamBuilder::new("granrec-curves").save(p)?;
@@ -189,11 +189,9 @@ pub fn main_with(cli: Cli) -> Result<()> {
         None => run_one(&cli.run),
         Some(Command::Sweep(a)) => run_sweep(a),
         Some(Command::Figures(a)) => {
-            anyhow::ensure!(
-                a.results.exists(),
-                "no such results file {}",
-                a.results.display()
-            );
+            for r in &a.results {
+                anyhow::ensure!(r.exists(), "no such results file {}", r.display());
+            }
             let files = crate::app::figures::write_all(
                 &a.results,
                 &a.out,
@@ -324,7 +322,8 @@ fn run_sweep(a: &SweepArgs) -> Result<()> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(a.jobs.unwrap_or(0))
         .build()?;
-    let report = pool.install(|| crate::app::sweep::run_sweep(&jobs, &a.out, !a.quiet, None))?;
+    let report =
+        pool.install(|| crate::app::sweep::run_sweep(&jobs, &a.out, !a.quiet, None, a.statics))?;
     if let Some((line, bytes)) = report.cut {
         eprintln!(
             "granrec sweep: cut the incomplete last line {line} ({bytes} bytes) of {}, left by an interrupted run",

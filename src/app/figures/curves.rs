@@ -21,11 +21,11 @@ pub fn log_curves(groups: &[Group], rec: &rerun::RecordingStream) -> Result<()> 
             let st = f(g);
             if st.mean.is_finite() {
                 rec.log(
-                    format!("curves/{name}/{}", g.method),
+                    format!("curves/{name}/{}", g.name().replace(' ', "_")),
                     &rerun::Scalars::new([st.mean]),
                 )?;
                 rec.log(
-                    format!("curves/{name}/{}_sem", g.method),
+                    format!("curves/{name}/{}_sem", g.name().replace(' ', "_")),
                     &rerun::Scalars::new([st.sem]),
                 )?;
             }

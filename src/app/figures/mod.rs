@@ -9,6 +9,7 @@
 //! reaches 4 (paper: ρ ≈ 0.8).
 
 pub use crate::analysis::stats::Stat;
+mod comparison;
 #[cfg(feature = "rerun")]
 mod curves;
 mod plot;
@@ -29,63 +30,99 @@ use std::path::Path;
 #[derive(Clone, Debug, Default)]
 pub struct Group {
     pub method: String,
+    /// The substrate's name (`row`, `floor`).
+    pub substrate: String,
     pub theta_c: f64,
     pub rho: Stat,
     pub z: Stat,
     pub a: Stat,
     pub theta1: Stat,
     pub p_q: [Stat; 7],
+    /// The mean over seeds of `p(θ)`, where the records carry it.
     pub p_theta: Option<Vec<f64>>,
+    /// Runs whose record carries the statics verdict, and how many of them
+    /// are inadmissible (the packing must rearrange under the CD laws).
+    pub statics: (usize, usize),
+    /// The sum of the runs' `wall_s`: the solver's wall time for the group.
+    pub wall_s: f64,
 }
 
-/// Groups the records of a results file by (method, θc).
-pub fn groups(path: &Path) -> Result<Vec<Group>> {
-    let found = crate::app::sweep::read_results(path)?;
-    if found.runs.is_empty() {
-        bail!("no complete run in {}", path.display());
+impl Group {
+    /// The series this group belongs to: its method, and its substrate when
+    /// that is not the paper's row (`ca`, `ca floor`).
+    pub fn name(&self) -> String {
+        if self.substrate == "row" {
+            self.method.clone()
+        } else {
+            format!("{} {}", self.method, self.substrate)
+        }
     }
-    // Figures average over seeds: every run must be of one configuration.
-    let config = |v: &Value| {
-        format!(
-            "{} disks, {} d wide, {} substrate",
-            v["particles"],
-            v["width_d"],
-            v["substrate"].as_str().unwrap_or("unknown")
-        )
-    };
-    let first = &found.runs[0];
-    if let Some(other) = found
-        .runs
+}
+
+/// Groups the records of one or more results files by (method, substrate,
+/// θc). Runs on different substrates stay apart (each its own series); runs
+/// of different sizes are refused, since a curve against θc or ρ would mix
+/// them. The same run in two files (or twice in one) counts once; where one
+/// copy carries the statics verdict, that verdict is kept.
+pub fn groups(paths: &[std::path::PathBuf]) -> Result<Vec<Group>> {
+    let mut runs: Vec<(String, crate::app::sweep::Run)> = Vec::new();
+    for path in paths {
+        let found = crate::app::sweep::read_results(path)?;
+        if found.runs.is_empty() {
+            bail!("no complete run in {}", path.display());
+        }
+        let name = path.display().to_string();
+        runs.extend(found.runs.into_iter().map(|r| (name.clone(), r)));
+    }
+    // Figures average over seeds: every run must be of one size.
+    let config = |v: &Value| format!("{} disks, {} d wide", v["particles"], v["width_d"]);
+    let (first_file, first) = &runs[0];
+    if let Some((file, other)) = runs
         .iter()
-        .find(|r| config(&r.value) != config(&first.value))
+        .find(|(_, r)| config(&r.value) != config(&first.value))
     {
         bail!(
-            "{} mixes runs of different configurations, which figures would average together: \
-             {} (line {}) and {} (line {}); give each configuration its own results file",
-            path.display(),
+            "the results mix runs of different configurations, which figures would average \
+             together: {} ({} line {}) and {} ({} line {}); give each configuration its own \
+             figures",
             config(&first.value),
+            first_file,
             first.line,
             config(&other.value),
+            file,
             other.line
         );
     }
-    // The same run twice (a file concatenated with itself) counts once;
-    // runs are taken in key order (sums over seeds in a fixed order,
-    // whatever the order of the file).
-    let mut by_key: BTreeMap<&str, &Value> = BTreeMap::new();
-    for r in &found.runs {
-        by_key.entry(r.key.as_str()).or_insert(&r.value);
+    // Runs are taken in key order (sums over seeds in a fixed order,
+    // whatever the order of the files).
+    let mut by_key: BTreeMap<&str, Value> = BTreeMap::new();
+    for (_, r) in &runs {
+        match by_key.get_mut(r.key.as_str()) {
+            None => {
+                by_key.insert(r.key.as_str(), r.value.clone());
+            }
+            Some(kept) => {
+                if kept.get("statics").is_none()
+                    && let Some(v) = r.value.get("statics")
+                {
+                    kept["statics"] = v.clone();
+                }
+            }
+        }
     }
-    let mut by: BTreeMap<(String, i64), Vec<&Value>> = BTreeMap::new();
-    for &v in by_key.values() {
+    let mut by: BTreeMap<(String, String, i64), Vec<&Value>> = BTreeMap::new();
+    for v in by_key.values() {
         let m = v["method"].as_str().unwrap_or("?").to_string();
+        let sub = v["substrate"].as_str().unwrap_or("row").to_string();
         let t = v["theta_c_deg"]
             .as_f64()
             .context("a record without theta_c_deg")?;
-        by.entry((m, (t * 1e6).round() as i64)).or_default().push(v);
+        by.entry((m, sub, (t * 1e6).round() as i64))
+            .or_default()
+            .push(v);
     }
     let mut out = Vec::new();
-    for ((method, t), runs) in by {
+    for ((method, substrate, t), runs) in by {
         let col = |k: &str| -> Vec<f64> { runs.iter().filter_map(|v| v[k].as_f64()).collect() };
         let mut p_q = [Stat::default(); 7];
         for (q, s) in p_q.iter_mut().enumerate() {
@@ -96,13 +133,30 @@ pub fn groups(path: &Path) -> Result<Vec<Group>> {
                     .collect::<Vec<_>>(),
             );
         }
-        let p_theta = runs.iter().find_map(|v| {
-            v.get("p_theta")?
-                .as_array()
-                .map(|a| a.iter().filter_map(Value::as_f64).collect::<Vec<f64>>())
+        let hists: Vec<Vec<f64>> = runs
+            .iter()
+            .filter_map(|v| {
+                v.get("p_theta")?
+                    .as_array()
+                    .map(|a| a.iter().filter_map(Value::as_f64).collect())
+            })
+            .collect();
+        let p_theta = hists.first().map(|h0| {
+            (0..h0.len())
+                .map(|i| {
+                    crate::analysis::stats::mean(
+                        &hists
+                            .iter()
+                            .filter_map(|h| h.get(i).copied())
+                            .collect::<Vec<_>>(),
+                    )
+                })
+                .collect()
         });
+        let verdicts: Vec<&str> = runs.iter().filter_map(|v| v["statics"].as_str()).collect();
         out.push(Group {
             method,
+            substrate,
             theta_c: t as f64 / 1e6,
             rho: Stat::of(&col("rho")),
             z: Stat::of(&col("z")),
@@ -110,6 +164,11 @@ pub fn groups(path: &Path) -> Result<Vec<Group>> {
             theta1: Stat::of(&col("theta1_deg")),
             p_q,
             p_theta,
+            statics: (
+                verdicts.len(),
+                verdicts.iter().filter(|&&s| s == "inadmissible").count(),
+            ),
+            wall_s: col("wall_s").iter().sum(),
         });
     }
     Ok(out)
@@ -132,15 +191,15 @@ pub struct ConnectivityAt {
     pub p_q: [Stat; 7],
 }
 
-pub fn connectivity_at(groups: &[Group], method: &str, rho: f64) -> Option<ConnectivityAt> {
+pub fn connectivity_at(groups: &[Group], name: &str, rho: f64) -> Option<ConnectivityAt> {
     let mut g: Vec<&Group> = groups
         .iter()
-        .filter(|g| g.method == method && g.rho.mean.is_finite())
+        .filter(|g| g.name() == name && g.rho.mean.is_finite())
         .collect();
     g.sort_by(|a, b| a.theta_c.total_cmp(&b.theta_c));
     if let Some(hit) = g.iter().find(|x| x.rho.mean == rho) {
         return Some(ConnectivityAt {
-            method: method.to_string(),
+            method: name.to_string(),
             rho,
             theta_c: [hit.theta_c; 2],
             p_q: hit.p_q,
@@ -161,7 +220,7 @@ pub fn connectivity_at(groups: &[Group], method: &str, rho: f64) -> Option<Conne
         }
     });
     Some(ConnectivityAt {
-        method: method.to_string(),
+        method: name.to_string(),
         rho,
         theta_c: [g0.theta_c, g1.theta_c],
         p_q,
@@ -207,13 +266,29 @@ pub fn regimes(groups: &[Group]) -> Regimes {
 /// `out` and moved into `out` only once every one of them is written, so a
 /// failure leaves `out` as it was (not even created). `progress` draws a
 /// count of the figures written.
-pub fn write_all(results: &Path, final_out: &Path, progress: bool) -> Result<Vec<String>> {
+pub fn write_all(
+    results: &[std::path::PathBuf],
+    final_out: &Path,
+    progress: bool,
+) -> Result<Vec<String>> {
     register_font();
     // Read and check the results before creating anything.
     let gs = groups(results)?;
     let stage = crate::app::output::Staged::beside(final_out, "figures")?;
     let bar = crate::app::progress::counter("figures", progress);
-    let written = write_into(&gs, stage.path(), &bar)?;
+    let mut written = write_into(&gs, stage.path(), &bar)?;
+    let inputs: Vec<String> = results
+        .iter()
+        .map(|p| {
+            p.file_name().map_or_else(
+                || p.display().to_string(),
+                |n| n.to_string_lossy().into_owned(),
+            )
+        })
+        .collect();
+    crate::app::output::Sink::create(&stage.path().join("comparison.md"))?
+        .commit(comparison::markdown(&gs, &inputs).as_bytes())?;
+    written.push("comparison.md".into());
     bar.finish_and_clear();
     stage.commit(final_out, &written)?;
     Ok(written)

@@ -25,14 +25,24 @@ pub(super) type Series = (String, Vec<(f64, Stat)>);
 pub(super) fn notice(path: &Path, title: &str, why: &str) -> Result<()> {
     let root = BitMapBackend::new(path, (720, 480)).into_drawing_area();
     root.fill(&WHITE)?;
-    root.titled(title, ("sans-serif", 20))?;
+    root.titled(&pretty(title), ("sans-serif", 20))?;
     root.draw(&Text::new(
-        why.to_string(),
+        pretty(why),
         (60, 220),
         ("sans-serif", 18).into_font().color(&BLACK),
     ))?;
     root.present()?;
     Ok(())
+}
+
+/// A label as the paper writes it: the ASCII names of the CSV columns
+/// (`theta_c`, `theta1`, `rho`, `deg`) in their symbols.
+pub(super) fn pretty(s: &str) -> String {
+    s.replace("theta_c", "θc")
+        .replace("theta1", "θ1")
+        .replace("theta", "θ")
+        .replace("rho", "ρ")
+        .replace("(deg)", "(°)")
 }
 
 /// One line chart with error bars: series of (x, y ± sem).
@@ -62,11 +72,7 @@ pub(super) fn chart(
     // The legend goes in the corner that covers none of the data; where
     // every corner covers some, it goes beside the plot (the picture grows
     // by its width), so it never hides a curve and the axes keep their range.
-    let labels: Vec<&str> = vlines
-        .iter()
-        .map(|v| v.1)
-        .chain(series.iter().map(|s| s.0.as_str()))
-        .collect();
+    let labels: Vec<&str> = series.iter().map(|s| s.0.as_str()).collect();
     let (bw, bh) = legend_box(&labels);
     let (xr, yr) = ((x0 - dx, x1 + dx), (y0 - dy, y1 + dy));
     let (corner, covered) = legend_corner(series, (bw, bh), xr, yr);
@@ -78,23 +84,39 @@ pub(super) fn chart(
     let root = BitMapBackend::new(path, (720 + side, 480)).into_drawing_area();
     root.fill(&WHITE)?;
     let (plot, beside) = root.split_horizontally(720);
+    // Regime lines are labelled in a strip above the plot area, one row
+    // each, so a label never covers a curve.
+    let plot = plot.titled(&pretty(title), ("sans-serif", 20))?;
     let mut c = ChartBuilder::on(&plot)
-        .caption(title, ("sans-serif", 20))
         .margin(12)
+        .margin_top(4 + 14 * vlines.len() as u32)
         .x_label_area_size(40)
         .y_label_area_size(56)
         .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)?;
     c.configure_mesh()
-        .x_desc(xlabel)
-        .y_desc(ylabel)
+        .x_desc(pretty(xlabel))
+        .y_desc(pretty(ylabel))
         .label_style(("sans-serif", 14))
         .draw()?;
-    for &(x, label) in vlines {
+    // Each regime line carries its label and its ρ above the plot area,
+    // the k-th line's one row below the previous one's (close lines'
+    // labels do not overlap), joined to the line by a tick.
+    for (k, &(x, label)) in vlines.iter().enumerate() {
         c.draw_series(LineSeries::new(
             [(x, y0 - dy), (x, y1 + dy)],
-            BLACK.mix(0.35),
-        ))?
-        .label(label.to_string());
+            BLACK.mix(0.45).stroke_width(1),
+        ))?;
+        let (px, top) = c.backend_coord(&(x, yr.1));
+        let row = top - 14 * (vlines.len() - k) as i32;
+        plot.draw(&PathElement::new(
+            vec![(px, row + 6), (px, top)],
+            BLACK.mix(0.45).stroke_width(1),
+        ))?;
+        plot.draw(&Text::new(
+            format!("{} ({:.3})", pretty(label), x),
+            (px + 3, row),
+            ("sans-serif", 12).into_font().color(&BLACK.mix(0.8)),
+        ))?;
     }
     for (k, (name, s)) in series.iter().enumerate() {
         let col = COLORS[k % COLORS.len()];
@@ -103,10 +125,26 @@ pub(super) fn chart(
             .map(|(x, y)| (*x, y.mean))
             .filter(|p| p.1.is_finite())
             .collect();
-        c.draw_series(LineSeries::new(line.clone(), col.stroke_width(2)))?
+        // A second family of series (beyond the six colours, as CD's
+        // curves beside CA's in Fig. 14) is dashed with open markers.
+        if k < COLORS.len() {
+            c.draw_series(LineSeries::new(line.clone(), col.stroke_width(2)))?
+                .label(name.clone())
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], col.stroke_width(2))
+                });
+            c.draw_series(line.iter().map(|&p| Circle::new(p, 3, col.filled())))?;
+        } else {
+            c.draw_series(DashedLineSeries::new(
+                line.clone(),
+                6,
+                4,
+                col.stroke_width(2),
+            ))?
             .label(name.clone())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], col.stroke_width(2)));
-        c.draw_series(line.iter().map(|&p| Circle::new(p, 3, col.filled())))?;
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 7, y)], col.stroke_width(2)));
+            c.draw_series(line.iter().map(|&p| Circle::new(p, 3, col.stroke_width(1))))?;
+        }
         c.draw_series(
             s.iter()
                 .filter(|(_, y)| y.sem.is_finite() && y.sem > 0.0)
@@ -126,21 +164,16 @@ pub(super) fn chart(
             .label_font(("sans-serif", 14))
             .draw()?;
     } else {
-        // Beside the plot, level with its top: the regime lines (grey),
-        // then the curves in their colours.
-        let entries = vlines
+        // Beside the plot, level with its top: the curves in their colours.
+        let entries = series
             .iter()
-            .map(|v| (v.1, BLACK.mix(0.35).to_rgba()))
-            .chain(
-                series
-                    .iter()
-                    .enumerate()
-                    .map(|(k, s)| (s.0.as_str(), COLORS[k % COLORS.len()].to_rgba())),
-            );
+            .enumerate()
+            .map(|(k, s)| (s.0.as_str(), COLORS[k % COLORS.len()].to_rgba()));
         for (k, (label, col)) in entries.enumerate() {
             let y = 50 + 20 * k as i32;
+            let len = if k < COLORS.len() { 18 } else { 7 };
             beside.draw(&PathElement::new(
-                vec![(4, y), (22, y)],
+                vec![(4, y), (4 + len, y)],
                 col.stroke_width(2),
             ))?;
             beside.draw(&Text::new(
@@ -250,7 +283,7 @@ pub(super) fn polar(path: &Path, title: &str, series: &[(String, Vec<f64>)]) -> 
     let root = BitMapBackend::new(path, (560, 560)).into_drawing_area();
     root.fill(&WHITE)?;
     let mut c = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 20))
+        .caption(pretty(title), ("sans-serif", 20))
         .margin(12)
         .build_cartesian_2d(-rmax..rmax, -rmax..rmax)?;
     for k in 1..=4 {

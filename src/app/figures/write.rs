@@ -9,12 +9,16 @@ pub(super) fn write_into(
     bar: &indicatif::ProgressBar,
 ) -> Result<Vec<String>> {
     let gs = gs.to_vec();
+    // The series: the paper's substrate first (so CA and CD keep their
+    // colours whatever else the results hold), then by name.
     let methods: Vec<String> = {
-        let mut m: Vec<String> = gs.iter().map(|g| g.method.clone()).collect();
-        m.dedup();
+        let mut m: Vec<(bool, String)> = gs
+            .iter()
+            .map(|g| (g.substrate != "row", g.name()))
+            .collect();
         m.sort();
         m.dedup();
-        m
+        m.into_iter().map(|(_, n)| n).collect()
     };
     let mut written = Vec::new();
     let by_theta = |f: &dyn Fn(&Group) -> Stat| -> Vec<Series> {
@@ -24,7 +28,7 @@ pub(super) fn write_into(
                 (
                     m.to_uppercase(),
                     gs.iter()
-                        .filter(|g| &g.method == m)
+                        .filter(|g| &g.name() == m)
                         .map(|g| (g.theta_c, f(g)))
                         .collect(),
                 )
@@ -37,7 +41,7 @@ pub(super) fn write_into(
             .map(|m| {
                 let mut v: Vec<(f64, Stat)> = gs
                     .iter()
-                    .filter(|g| &g.method == m && g.rho.mean.is_finite())
+                    .filter(|g| &g.name() == m && g.rho.mean.is_finite())
                     .map(|g| (g.rho.mean, f(g)))
                     .collect();
                 v.sort_by(|a, b| a.0.total_cmp(&b.0));
@@ -162,15 +166,36 @@ pub(super) fn write_into(
         by_rho(&|g| g.theta1),
         &vlines,
     )?;
-    // Fig. 14: P_q(ρ), all methods pooled, one series per q.
-    let mut pooled: Vec<&Group> = gs.iter().filter(|g| g.rho.mean.is_finite()).collect();
-    pooled.sort_by(|a, b| a.rho.mean.total_cmp(&b.rho.mean));
-    let pq: Vec<Series> = (1..=6)
-        .map(|q| {
-            (
-                format!("P{q}"),
-                pooled.iter().map(|g| (g.rho.mean, g.p_q[q])).collect(),
-            )
+    // Fig. 14: P_q(ρ), one series per method and q (a second method's
+    // dashed), each method's groups sorted by ρ.
+    // Two families at most (solid, dashed), of the series that are curves
+    // (more than one group); a single group is in the CSV.
+    let families: Vec<&String> = methods
+        .iter()
+        .filter(|m| gs.iter().filter(|g| &&g.name() == m).count() > 1)
+        .take(2)
+        .collect();
+    let pq: Vec<Series> = families
+        .iter()
+        .flat_map(|&m| {
+            let mut own: Vec<&Group> = gs
+                .iter()
+                .filter(|g| &g.name() == m && g.rho.mean.is_finite())
+                .collect();
+            own.sort_by(|a, b| a.rho.mean.total_cmp(&b.rho.mean));
+            let prefix = if families.len() > 1 {
+                format!("{} ", m.to_uppercase())
+            } else {
+                String::new()
+            };
+            (1..=6)
+                .map(|q| {
+                    (
+                        format!("{prefix}P{q}"),
+                        own.iter().map(|g| (g.rho.mean, g.p_q[q])).collect(),
+                    )
+                })
+                .collect::<Vec<Series>>()
         })
         .collect();
     {
@@ -183,10 +208,16 @@ pub(super) fn write_into(
             &pq,
             &vlines,
         )?;
+        let mut pooled: Vec<&Group> = gs.iter().filter(|g| g.rho.mean.is_finite()).collect();
+        pooled.sort_by(|a, b| {
+            a.name()
+                .cmp(&b.name())
+                .then(a.rho.mean.total_cmp(&b.rho.mean))
+        });
         let rows: Vec<Vec<String>> = pooled
             .iter()
             .map(|g| {
-                [g.method.clone(), g.rho.mean.to_string()]
+                [g.name(), g.rho.mean.to_string()]
                     .into_iter()
                     .chain(pq_fields(g))
                     .collect()
@@ -282,7 +313,7 @@ pub(super) fn write_into(
     let polar_series: Vec<(String, Vec<f64>)> = gs
         .iter()
         .filter(|g| g.theta_c == 0.0)
-        .filter_map(|g| g.p_theta.clone().map(|h| (g.method.to_uppercase(), h)))
+        .filter_map(|g| g.p_theta.clone().map(|h| (g.name().to_uppercase(), h)))
         .collect();
     if !polar_series.is_empty() {
         polar(

@@ -80,6 +80,7 @@ pub fn run_sweep(
     out: &Path,
     progress: bool,
     stop_after: Option<usize>,
+    statics: bool,
 ) -> Result<SweepReport> {
     // Check the file before creating or locking anything.
     read_results(out)?;
@@ -141,7 +142,13 @@ pub fn run_sweep(
                 return Ok(false);
             }
             let run = deposition::run(&job.scene, &mut ())?;
-            let line = record_line(job, &run.into())?;
+            let mut report: report::Report = run.into();
+            if statics {
+                let law = crate::cd::CdParams::from_scene(&job.scene).law;
+                let tol = crate::analysis::metrics::metric_contact_tol(&job.scene);
+                report.statics = Some(crate::analysis::statics::check(&report.run.bed, &law, tol)?);
+            }
+            let line = record_line(job, &report)?;
             let mut w = writer.lock().map_err(|_| poisoned())?;
             let (f, failed) = &mut *w;
             if failed.is_some() {
@@ -229,10 +236,6 @@ pub(super) fn record_line(job: &Job, run: &report::Report) -> Result<String> {
     let obj = v.as_object_mut().expect("a record is an object");
     obj.insert("key".into(), Value::from(job.key.clone()));
     obj.insert("index".into(), Value::from(job.index));
-    // p(θ) is long and figures need it only at θc = 0: keep it there.
-    if job.scene.theta_c_deg != 0.0 {
-        obj.remove("p_theta");
-    }
     let mut line = serde_json::to_string(&v)?;
     line.push('\n');
     Ok(line)
