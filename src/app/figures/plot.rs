@@ -45,12 +45,21 @@ pub(super) fn pretty(s: &str) -> String {
         .replace("(deg)", "(°)")
 }
 
+/// A figure's axis ranges as the paper draws them, where it is known
+/// (from its tick labels or text); a range grows to hold data beyond it,
+/// so nothing is clipped. `None`: the data's range.
+#[derive(Clone, Copy, Debug, Default)]
+pub(super) struct Axes {
+    pub x: Option<(f64, f64)>,
+    pub y: Option<(f64, f64)>,
+}
+
 /// One line chart with error bars: series of (x, y ± sem).
 pub(super) fn chart(
     path: &Path,
     title: &str,
-    xlabel: &str,
-    ylabel: &str,
+    (xlabel, ylabel): (&str, &str),
+    axes: Axes,
     series: &[Series],
     vlines: &[(f64, &str)],
 ) -> Result<()> {
@@ -74,7 +83,11 @@ pub(super) fn chart(
     // by its width), so it never hides a curve and the axes keep their range.
     let labels: Vec<&str> = series.iter().map(|s| s.0.as_str()).collect();
     let (bw, bh) = legend_box(&labels);
-    let (xr, yr) = ((x0 - dx, x1 + dx), (y0 - dy, y1 + dy));
+    let fit = |paper: Option<(f64, f64)>, lo: f64, hi: f64, pad: f64| match paper {
+        Some((a, b)) => (a.min(lo), b.max(hi)),
+        None => (lo - pad, hi + pad),
+    };
+    let (xr, yr) = (fit(axes.x, x0, x1, dx), fit(axes.y, y0, y1, dy));
     let (corner, covered) = legend_corner(series, (bw, bh), xr, yr);
     let side = if covered > 0 {
         (bw * 640.0) as u32 + 16
@@ -103,7 +116,7 @@ pub(super) fn chart(
     // labels do not overlap), joined to the line by a tick.
     for (k, &(x, label)) in vlines.iter().enumerate() {
         c.draw_series(LineSeries::new(
-            [(x, y0 - dy), (x, y1 + dy)],
+            [(x, yr.0), (x, yr.1)],
             BLACK.mix(0.45).stroke_width(1),
         ))?;
         let (px, top) = c.backend_coord(&(x, yr.1));

@@ -60,15 +60,15 @@ pub(super) fn write_into(
     .collect();
     let mut emit = |name: &str,
                     title: &str,
-                    xl: &str,
-                    yl: &str,
+                    (xl, yl): (&str, &str),
+                    axes: Axes,
                     series: Vec<Series>,
                     v: &[(f64, &str)]|
      -> Result<()> {
         bar.set_message(name.to_string());
         bar.inc(1);
         let png = out.join(format!("{name}.png"));
-        chart(&png, title, xl, yl, &series, v)?;
+        chart(&png, title, (xl, yl), axes, &series, v)?;
         let mut rows = Vec::new();
         for (s, pts) in &series {
             for (x, y) in pts {
@@ -104,8 +104,11 @@ pub(super) fn write_into(
         emit(
             "fig02_rho_theta_ca",
             "Fig. 2: solid fraction, CA",
-            "theta_c (deg)",
-            "rho",
+            ("theta_c (deg)", "rho"),
+            Axes {
+                x: Some((0.0, 90.0)),
+                y: None,
+            },
             ca_only,
             &[],
         )?;
@@ -113,56 +116,77 @@ pub(super) fn write_into(
     emit(
         "fig06_rho_theta",
         "Fig. 6: solid fraction",
-        "theta_c (deg)",
-        "rho",
+        ("theta_c (deg)", "rho"),
+        Axes {
+            x: Some((0.0, 90.0)),
+            y: None,
+        },
         by_theta(&|g| g.rho),
         &[],
     )?;
     emit(
         "fig07_z_theta",
         "Fig. 7: coordination",
-        "theta_c (deg)",
-        "z",
+        ("theta_c (deg)", "z"),
+        Axes {
+            x: Some((0.0, 90.0)),
+            y: Some((2.0, 6.0)),
+        },
         by_theta(&|g| g.z),
         &[],
     )?;
     emit(
         "fig08_a_theta",
         "Fig. 8: anisotropy",
-        "theta_c (deg)",
-        "a",
+        ("theta_c (deg)", "a"),
+        Axes {
+            x: Some((0.0, 90.0)),
+            y: None,
+        },
         by_theta(&|g| g.a),
         &[],
     )?;
     emit(
         "fig10_theta1_theta",
         "Fig. 10: major direction on [0, 90]",
-        "theta_c (deg)",
-        "theta1 (deg)",
+        ("theta_c (deg)", "theta1 (deg)"),
+        Axes {
+            x: Some((0.0, 90.0)),
+            y: None,
+        },
         by_theta(&|g| g.theta1),
         &[],
     )?;
     emit(
         "fig11_z_rho",
         "Fig. 11: coordination against solid fraction",
-        "rho",
-        "z",
+        ("rho", "z"),
+        Axes {
+            x: Some((0.2, 1.0)),
+            y: Some((2.0, 6.0)),
+        },
         by_rho(&|g| g.z),
         &vlines,
     )?;
     emit(
         "fig12_a_rho",
         "Fig. 12: anisotropy against solid fraction",
-        "rho",
-        "a",
+        ("rho", "a"),
+        Axes {
+            x: Some((0.2, 1.0)),
+            y: None,
+        },
         by_rho(&|g| g.a),
         &vlines,
     )?;
     emit(
         "fig13_theta1_rho",
         "Fig. 13: theta1 against solid fraction",
-        "rho",
-        "theta1 (deg)",
+        ("rho", "theta1 (deg)"),
+        Axes {
+            x: Some((0.2, 1.0)),
+            y: None,
+        },
         by_rho(&|g| g.theta1),
         &vlines,
     )?;
@@ -203,8 +227,11 @@ pub(super) fn write_into(
         chart(
             &png,
             "Fig. 14: connectivity against solid fraction",
-            "rho",
-            "P_q",
+            ("rho", "P_q"),
+            Axes {
+                x: Some((0.2, 1.0)),
+                y: Some((0.0, 1.0)),
+            },
             &pq,
             &vlines,
         )?;
@@ -265,7 +292,12 @@ pub(super) fn write_into(
                 &format!("no method's rho(theta_c) reaches rho = {target} in these results"),
             )?;
         } else {
-            chart(&png, &title, "q", "P_q", &series, &[])?;
+            // The paper's panels: q = 0…6, P_q up to 0.7.
+            let axes = Axes {
+                x: Some((0.0, 6.0)),
+                y: Some((0.0, 0.7)),
+            };
+            chart(&png, &title, ("q", "P_q"), axes, &series, &[])?;
         }
         let rows: Vec<Vec<String>> = picks
             .iter()
