@@ -121,15 +121,16 @@ fn verdict(md: &str, claim: &str) -> String {
 fn a_claim_agrees_differs_or_waits_by_the_stated_rule() {
     let d = dir("rule");
     let p = d.join("res.jsonl");
-    // CA at 40° and 60°: ρ(50°) interpolates to 0.45, the paper's value.
-    // CD at 45° and 55°: ρ(50°) = 0.61, within 0.02 of the paper's 0.60.
+    // CA at 49° and 51°: ρ(50°) interpolates to 0.45, the paper's value.
+    // CD at 49.5° and 51.75° (the paper's grid): ρ(50°) = 0.61 − 0.02/9,
+    // within 0.02 of the paper's 0.60.
     results(
         &p,
         &[
-            ("ca", 40.0, 0.50),
-            ("ca", 60.0, 0.40),
-            ("cd", 45.0, 0.62),
-            ("cd", 55.0, 0.60),
+            ("ca", 49.0, 0.46),
+            ("ca", 51.0, 0.44),
+            ("cd", 49.5, 0.61),
+            ("cd", 51.75, 0.59),
         ],
     );
     let out = d.join("a");
@@ -154,10 +155,10 @@ fn a_claim_agrees_differs_or_waits_by_the_stated_rule() {
     results(
         &p,
         &[
-            ("ca", 40.0, 0.50),
-            ("ca", 60.0, 0.40),
-            ("cd", 45.0, 0.67),
-            ("cd", 55.0, 0.65),
+            ("ca", 49.0, 0.46),
+            ("ca", 51.0, 0.44),
+            ("cd", 49.5, 0.66),
+            ("cd", 51.75, 0.64),
         ],
     );
     let out = d.join("b");
@@ -166,15 +167,66 @@ fn a_claim_agrees_differs_or_waits_by_the_stated_rule() {
     assert_eq!(verdict(&md, "CD's ρ at θc = 50°"), "**differs**", "{md}");
     assert_eq!(verdict(&md, "CA's ρ at θc = 50°"), "agrees");
 
-    // Without CD runs, every CD claim waits.
-    results(&p, &[("ca", 40.0, 0.50), ("ca", 60.0, 0.40)]);
+    // Groups 20° apart are not interpolated across: the claim waits.
+    results(
+        &p,
+        &[
+            ("ca", 40.0, 0.50),
+            ("ca", 60.0, 0.40),
+            ("cd", 49.5, 0.61),
+            ("cd", 51.75, 0.59),
+        ],
+    );
     let out = d.join("c");
     figures(&[&p], &out);
     let md = std::fs::read_to_string(out.join("comparison.md")).unwrap();
-    assert_eq!(verdict(&md, "CD's ρ at θc = 50°"), "no data yet");
-    let waits = md
+    assert_eq!(verdict(&md, "CA's ρ at θc = 50°"), "no data yet", "{md}");
+
+    // Without CD runs, every claim that involves CD waits.
+    results(&p, &[("ca", 49.0, 0.46), ("ca", 51.0, 0.44)]);
+    let out = d.join("d");
+    figures(&[&p], &out);
+    let md = std::fs::read_to_string(out.join("comparison.md")).unwrap();
+    let cd_rows: Vec<&str> = md
         .lines()
-        .filter(|l| l.ends_with("| no data yet |"))
-        .count();
-    assert!(waits > 20, "{waits} claims wait:\n{md}");
+        .filter(|l| l.starts_with("| §") || l.starts_with("| Fig"))
+        .filter(|l| l.split(" | ").nth(1).is_some_and(|c| c.contains("CD")))
+        .collect();
+    assert!(cd_rows.len() > 15, "{md}");
+    for r in cd_rows {
+        assert!(
+            r.ends_with("| no data yet |"),
+            "a CD claim judged without CD runs: {r}"
+        );
+    }
+}
+
+/// A sign claim is judged by its significant differences: CD denser than
+/// CA by 0.02 (seeds ±0.001) at every angle over 0–90° agrees; one angle
+/// where it is 0.02 lighter makes it differ; differences within two
+/// standard errors at most angles leave it unresolved.
+#[test]
+fn a_sign_claim_agrees_only_on_significant_differences() {
+    let d = dir("signs");
+    let p = d.join("res.jsonl");
+    let grid: Vec<f64> = (0..=40).map(|i| 2.25 * i as f64).collect();
+    let ca_rho = |t: f64| 0.9 - 0.005 * t;
+    let run = |cd_gap: &dyn Fn(f64) -> f64, name: &str| -> String {
+        let mut g: Vec<(&str, f64, f64)> = Vec::new();
+        for &t in &grid {
+            g.push(("ca", t, ca_rho(t)));
+            g.push(("cd", t, ca_rho(t) + cd_gap(t)));
+        }
+        results(&p, &g);
+        let out = d.join(name);
+        figures(&[&p], &out);
+        std::fs::read_to_string(out.join("comparison.md")).unwrap()
+    };
+    let claim = "ρ_CD − ρ_CA for 0 < θc < 90°";
+    let md = run(&|_| 0.02, "denser");
+    assert_eq!(verdict(&md, claim), "agrees", "{md}");
+    let md = run(&|t| if t == 45.0 { -0.02 } else { 0.02 }, "one-lighter");
+    assert_eq!(verdict(&md, claim), "**differs**", "{md}");
+    let md = run(&|t| if t < 80.0 { 0.0005 } else { 0.02 }, "unresolved");
+    assert_eq!(verdict(&md, claim), "not resolved (within 2 sem)", "{md}");
 }

@@ -994,7 +994,10 @@ fn regimes_are_read_off_where_the_largest_p_q_and_z_cross() {
         ("branching_to_piling", 0.7),
         ("z_reaches_4", 0.8),
     ] {
-        let got = r[k].as_f64().unwrap_or_else(|| panic!("{k} = {}", r[k]));
+        // regimes.json: one set per series, here the only one, "ca".
+        let got = r["ca"][k]
+            .as_f64()
+            .unwrap_or_else(|| panic!("{k} = {}", r["ca"][k]));
         assert!((got - want).abs() < 1e-12, "{k} = {got}, want {want}");
     }
 }
@@ -1095,8 +1098,9 @@ fn fig15_interpolates_to_the_requested_rho_and_an_uncrossed_boundary_is_absent()
     let regimes: Value =
         serde_json::from_str(&std::fs::read_to_string(figs.join("regimes.json")).unwrap()).unwrap();
     assert!(summary.iter().all(|g| g.2 < 4.0), "{summary:?}");
-    assert!(regimes["z_reaches_4"].is_null(), "{regimes}");
+    assert!(regimes["ca"].is_object(), "{regimes}");
+    assert!(regimes["ca"]["z_reaches_4"].is_null(), "{regimes}");
     let largest = |p: &[f64; 7]| (0..7).max_by(|&a, &b| p[a].total_cmp(&p[b])).unwrap();
     assert!(summary.iter().all(|g| largest(&g.3) < 4), "{summary:?}");
-    assert!(regimes["branching_to_piling"].is_null(), "{regimes}");
+    assert!(regimes["ca"]["branching_to_piling"].is_null(), "{regimes}");
 }

@@ -161,9 +161,9 @@ pub struct SweepArgs {
     #[arg(long, value_name = "i/n")]
     pub shard: Option<String>,
     /// Also decide whether each packing is statically admissible under the
-    /// CD laws (the linear programme of `granrec --statics`; tens of
-    /// seconds for 1000 disks) and record the verdict. Runs already in the
-    /// file are kept as they are.
+    /// CD laws (the linear programme of `granrec --statics`, which for 1000
+    /// disks can take minutes) and record the verdict. Runs already in the
+    /// file are kept as they are, without one.
     #[arg(long)]
     pub statics: bool,
     /// Worker threads (default: every core; at most 1024).

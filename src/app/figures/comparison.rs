@@ -17,6 +17,8 @@ use super::*;
 enum Verdict {
     Agrees,
     Differs,
+    /// A sign claim whose differences mostly lie within two standard errors.
+    Unresolved,
     NoData,
 }
 
@@ -32,6 +34,7 @@ impl Verdict {
         match self {
             Verdict::Agrees => "agrees",
             Verdict::Differs => "**differs**",
+            Verdict::Unresolved => "not resolved (within 2 sem)",
             Verdict::NoData => "no data yet",
         }
     }
@@ -88,12 +91,12 @@ fn coverage(s: &[&Group]) -> String {
     match (s.first(), s.last()) {
         (Some(a), Some(_)) if s.len() == 1 => format!(
             "{} runs at θc = {}°",
-            s.iter().map(|g| g.rho.n).sum::<usize>(),
+            s.iter().map(|g| g.z.n).sum::<usize>(),
             a.theta_c
         ),
         (Some(a), Some(b)) => format!(
             "{} runs at {} angles, θc = {}–{}°",
-            s.iter().map(|g| g.rho.n).sum::<usize>(),
+            s.iter().map(|g| g.z.n).sum::<usize>(),
             s.len(),
             a.theta_c,
             b.theta_c
@@ -102,11 +105,25 @@ fn coverage(s: &[&Group]) -> String {
     }
 }
 
-/// Whether a series has runs at both ends of `[lo, hi]` (within 2.5°, a
-/// step of the paper's CD grid).
-fn covers(s: &[&Group], lo: f64, hi: f64) -> bool {
-    s.first().is_some_and(|g| g.theta_c <= lo + 2.5)
-        && s.last().is_some_and(|g| g.theta_c >= hi - 2.5)
+/// The widest step between angle groups that a claim accepts: the paper's
+/// CD grid is 2.25°, CA's 1°. Wider brackets are not interpolated across
+/// and do not count as covering a range.
+const GRID: f64 = 2.5;
+
+/// Whether a series covers `[lo, hi]`: groups within `gap` of both ends
+/// and no step between its groups inside the range wider than `gap`.
+fn covers(s: &[&Group], lo: f64, hi: f64, gap: f64) -> bool {
+    let inside: Vec<f64> = s
+        .iter()
+        .map(|g| g.theta_c)
+        .filter(|&t| t >= lo && t <= hi)
+        .collect();
+    match (inside.first(), inside.last()) {
+        (Some(&a), Some(&b)) => {
+            a <= lo + gap && b >= hi - gap && inside.windows(2).all(|w| w[1] - w[0] <= gap)
+        }
+        _ => false,
+    }
 }
 
 fn lerp(a: Stat, b: Stat, t: f64) -> Stat {
@@ -131,9 +148,9 @@ fn at_theta(s: &[&Group], theta: f64, f: Field) -> Option<Stat> {
     if let Some(g) = s.iter().find(|g| (g.theta_c - theta).abs() < 1e-9) {
         return Some(f(g));
     }
-    let w = s
-        .windows(2)
-        .find(|w| w[0].theta_c < theta && theta < w[1].theta_c)?;
+    let w = s.windows(2).find(|w| {
+        w[0].theta_c < theta && theta < w[1].theta_c && w[1].theta_c - w[0].theta_c <= GRID
+    })?;
     let t = (theta - w[0].theta_c) / (w[1].theta_c - w[0].theta_c);
     Some(lerp(f(w[0]), f(w[1]), t))
 }
@@ -143,7 +160,11 @@ fn at_theta(s: &[&Group], theta: f64, f: Field) -> Option<Stat> {
 fn at_rho(s: &[&Group], rho: f64, f: Field) -> Option<Stat> {
     let w = s.windows(2).find(|w| {
         let (r0, r1) = (w[0].rho.mean, w[1].rho.mean);
-        r0.is_finite() && r1.is_finite() && (r0 - rho) * (r1 - rho) <= 0.0 && r0 != r1
+        r0.is_finite()
+            && r1.is_finite()
+            && (r0 - rho) * (r1 - rho) <= 0.0
+            && r0 != r1
+            && w[1].theta_c - w[0].theta_c <= GRID
     })?;
     let t = (rho - w[0].rho.mean) / (w[1].rho.mean - w[0].rho.mean);
     Some(lerp(f(w[0]), f(w[1]), t))
@@ -169,8 +190,10 @@ fn near(s: Stat, target: f64, tol: f64) -> bool {
 }
 
 /// The claim "`sign · (f(CD) − f(CA)) > 0` at every θc in (a, b)", over
-/// CD's angles (CA interpolated there): agrees when no angle has the other
-/// sign beyond two standard errors; waits until both cover the range.
+/// CD's angles (CA interpolated there): differs when some angle has the
+/// other sign beyond two standard errors; otherwise waits until both cover
+/// the range, and agrees when at least half the angles have the claimed
+/// sign beyond two standard errors (else: not resolved).
 fn everywhere(
     cd: &[&Group],
     ca: &[&Group],
@@ -201,28 +224,34 @@ fn everywhere(
         .filter(|(_, s)| s.mean + 2.0 * s.sem < 0.0)
         .map(|(t, s)| format!("{t}° ({})", pm(*s, digits)))
         .collect();
+    let right = d.iter().filter(|(_, s)| s.mean - 2.0 * s.sem > 0.0).count();
     let (min, max) = d
         .iter()
         .fold((f64::INFINITY, f64::NEG_INFINITY), |m, (_, s)| {
             (m.0.min(s.mean), m.1.max(s.mean))
         });
     let text = format!(
-        "from {:.*} to {:.*} over {} CD angles{}",
+        "from {:.*} to {:.*} over {} CD angles, {} of them beyond 2 sem{}",
         digits,
         min,
         digits,
         max,
         d.len(),
+        right,
         if wrong.is_empty() {
             String::new()
         } else {
             format!("; the other sign at {}", wrong.join(", "))
         }
     );
-    let v = if wrong.is_empty() && !(covers(cd, a, b) && covers(ca, a, b)) {
+    let v = if !wrong.is_empty() {
+        Verdict::Differs
+    } else if !(covers(cd, a, b, GRID) && covers(ca, a, b, GRID)) {
         Verdict::NoData
+    } else if 2 * right >= d.len() {
+        Verdict::Agrees
     } else {
-        Verdict::of(wrong.is_empty())
+        Verdict::Unresolved
     };
     (text, v)
 }
@@ -263,13 +292,13 @@ fn rows(gs: &[Group]) -> Vec<Row> {
         v,
     ));
     let (g, v) = match at_theta(&floor, 0.0, RHO) {
-        Some(s) => (pm(s, 4), Verdict::of(near(s, 0.82, 0.01))),
+        Some(s) => (pm(s, 4), Verdict::of(s.mean <= 0.82 + 0.01 + 2.0 * s.sem)),
         None => no("CA run at θc = 0 on the floor substrate"),
     };
     out.push(row(
         "§II A",
         "steepest descent (CA, θc = 0) without an ordered bottom (floor substrate)",
-        "ρ does not exceed ≈ 0.82, random close packing (±0.01)",
+        "ρ \"will not exceed\" ≈ 0.82, random close packing (+0.01)",
         g,
         v,
     ));
@@ -277,18 +306,21 @@ fn rows(gs: &[Group]) -> Vec<Row> {
     let (g, v) = if ca.len() < 2 {
         no("two CA angles")
     } else {
-        let rises: Vec<String> = ca
-            .windows(2)
-            .filter(|w| {
-                let d = diff(w[1].rho, w[0].rho);
-                d.mean - 2.0 * d.sem > 0.0
-            })
-            .map(|w| format!("{}°→{}°", w[0].theta_c, w[1].theta_c))
-            .collect();
+        // Every pair of angles, not only neighbours: a slow rise over
+        // several angles is a rise too.
+        let mut rises: Vec<String> = Vec::new();
+        for (i, a) in ca.iter().enumerate() {
+            for b in &ca[i + 1..] {
+                let d = diff(b.rho, a.rho);
+                if d.mean - 2.0 * d.sem > 0.0 {
+                    rises.push(format!("{}°→{}°", a.theta_c, b.theta_c));
+                }
+            }
+        }
         (
             if rises.is_empty() {
                 format!(
-                    "no rise beyond 2 sem over {} angles, ρ from {:.4} to {:.4}",
+                    "no rise beyond 2 sem between any two of {} angles, ρ from {:.4} to {:.4}",
                     ca.len(),
                     ca[0].rho.mean,
                     ca[ca.len() - 1].rho.mean
@@ -296,7 +328,7 @@ fn rows(gs: &[Group]) -> Vec<Row> {
             } else {
                 format!("rises at {}", rises.join(", "))
             },
-            if rises.is_empty() && !covers(&ca, 0.0, 90.0) {
+            if rises.is_empty() && !covers(&ca, 0.0, 90.0, GRID) {
                 Verdict::NoData
             } else {
                 Verdict::of(rises.is_empty())
@@ -329,7 +361,7 @@ fn rows(gs: &[Group]) -> Vec<Row> {
         .filter_map(|g| Some((g.theta_c, diff(g.rho, at_theta(&ca, g.theta_c, RHO)?))))
         .collect();
     let (g, v) = match gap.iter().max_by(|a, b| a.1.mean.total_cmp(&b.1.mean)) {
-        Some((t, s)) if covers(&cd, 0.0, 90.0) => (
+        Some((t, s)) if covers(&cd, 0.0, 90.0, GRID) => (
             format!("Δρ = {} at θc = {t}°", pm(*s, 3)),
             Verdict::of(near(*s, 0.15, 0.03) && (t - 50.0).abs() <= 5.0),
         ),
@@ -361,7 +393,14 @@ fn rows(gs: &[Group]) -> Vec<Row> {
     let (g, v) = match (at_theta(&cd, 0.0, RHO), at_theta(&ca, 0.0, RHO)) {
         (Some(c), Some(a)) => {
             let d = diff(c, a);
-            (pm(d, 4), Verdict::of(d.mean + 2.0 * d.sem < 0.0))
+            let v = if d.mean + 2.0 * d.sem < 0.0 {
+                Verdict::Agrees
+            } else if d.mean - 2.0 * d.sem > 0.0 {
+                Verdict::Differs
+            } else {
+                Verdict::Unresolved
+            };
+            (pm(d, 4), v)
         }
         _ => no("CD run at θc = 0"),
     };
@@ -382,7 +421,7 @@ fn rows(gs: &[Group]) -> Vec<Row> {
             .max_by(|a, b| a.1.mean.abs().total_cmp(&b.1.mean.abs()))
         {
             Some((t, s)) => {
-                let full = covers(&cd, lo, hi);
+                let full = covers(&cd, lo, hi, GRID);
                 let ok = inside
                     .iter()
                     .all(|(_, s)| s.mean.abs() <= 0.01 + 2.0 * s.sem);
@@ -454,7 +493,11 @@ fn rows(gs: &[Group]) -> Vec<Row> {
                 pm(*s, 3),
                 below.len()
             ),
-            Verdict::of(below.iter().all(|(_, s)| near(*s, 0.0, 0.1))),
+            if covers(&cd, 0.0, 90.0, GRID) || cd.iter().any(|g| g.rho.mean >= 0.6) {
+                Verdict::of(below.iter().all(|(_, s)| near(*s, 0.0, 0.1)))
+            } else {
+                Verdict::NoData
+            },
         ),
         None => no("CD group below ρ = 0.6"),
     };
@@ -478,26 +521,28 @@ fn rows(gs: &[Group]) -> Vec<Row> {
             v,
         ));
     }
-    let (g, v) = match extremum(&cd, Z, 1.0) {
-        Some(m) => (
+    let (g, v) = match (extremum(&cd, Z, 1.0), extremum(&ca, Z, 1.0)) {
+        (Some(m), Some(a)) => (
             format!(
-                "largest CD z: {} at θc = {}° ({})",
+                "largest CA z: {} at θc = {}°; largest CD z: {} at θc = {}° ({})",
+                pm(a.z, 3),
+                a.theta_c,
                 pm(m.z, 3),
                 m.theta_c,
                 coverage(&cd)
             ),
-            if covers(&cd, 0.0, 90.0) {
-                Verdict::of(m.z.mean <= 4.1 + 2.0 * m.z.sem)
+            if covers(&cd, 0.0, 90.0, GRID) {
+                Verdict::of(m.z.mean <= 4.1 + 2.0 * m.z.sem && a.z.mean - 2.0 * a.z.sem > 4.1)
             } else {
                 Verdict::NoData
             },
         ),
-        None => no("CD runs"),
+        _ => no("CA and CD runs"),
     };
     out.push(row(
         "§III B",
         "z beyond 4 (long-range order)",
-        "only in CA packings: CD's z stays ≤ 4 (±0.1)",
+        "only in CA packings: CA's z goes above 4, CD's stays ≤ 4 (±0.1)",
         g,
         v,
     ));
@@ -514,7 +559,7 @@ fn rows(gs: &[Group]) -> Vec<Row> {
         v,
     ));
     let (g, v) = match extremum(&ca, A, 1.0) {
-        Some(m) if covers(&ca, 0.0, 90.0) => (
+        Some(m) if covers(&ca, 0.0, 90.0, GRID) => (
             format!("largest a = {} at θc = {}°", pm(m.a, 3), m.theta_c),
             Verdict::of((m.theta_c - 50.0).abs() <= 5.0),
         ),
@@ -528,7 +573,7 @@ fn rows(gs: &[Group]) -> Vec<Row> {
         v,
     ));
     let (g, v) = match extremum(&cd, A, 1.0) {
-        Some(m) if covers(&cd, 0.0, 90.0) => (
+        Some(m) if covers(&cd, 0.0, 90.0, GRID) => (
             format!("largest a = {} at θc = {}°", pm(m.a, 3), m.theta_c),
             Verdict::of(m.theta_c >= 87.75),
         ),
@@ -588,7 +633,7 @@ fn rows(gs: &[Group]) -> Vec<Row> {
         );
     }
     let (g, v) = match extremum(&ca, THETA1, -1.0) {
-        Some(m) if covers(&ca, 0.0, 90.0) => (
+        Some(m) if covers(&ca, 0.0, 90.0, GRID) => (
             format!("smallest θ1 = {}° at θc = {}°", pm(m.theta1, 2), m.theta_c),
             Verdict::of(near(m.theta1, 28.0, 2.0) && (m.theta_c - 30.0).abs() <= 5.0),
         ),
@@ -608,7 +653,7 @@ fn rows(gs: &[Group]) -> Vec<Row> {
     out.push(row(
         "Fig. 10",
         "θ1_CD − θ1_CA at equal θc, 0 < θc < 90°",
-        "> 0: CD's contacts more inclined to the horizontal",
+        "> 0: CD's contacts lean further from the vertical (\"more biased to the horizontal\")",
         g,
         v,
     ));
@@ -619,11 +664,17 @@ fn rows(gs: &[Group]) -> Vec<Row> {
         .and_then(|g| g.p_theta.as_ref())
     {
         Some(h) if h.len() == 36 => {
-            // Bins centred on −85°, …, 90°: θ = 0 is bin 17.
-            let peak = |i: usize| h[i] > h[i - 1] && h[i] >= h[i + 1];
-            let at0 = h[17] >= h[16] && h[17] >= h[18];
+            // Bins centred on −85°, …, 90° (bin 35 is ±90°, the neighbour
+            // of bin 0): θ = 0 is bin 17. A maximum must stand above both
+            // neighbours by 5 % of the largest bin (the histogram is a
+            // mean over seeds without error bars; this keeps noise out).
+            let top = h.iter().cloned().fold(0.0, f64::max);
+            let at = |i: usize| h[i % 36];
+            let peak =
+                |i: usize| at(i) >= at(i + 35) + 0.05 * top && at(i) >= at(i + 1) + 0.05 * top;
+            let at0 = peak(17);
             let right = (18..35).any(peak);
-            let left = (1..17).any(peak);
+            let left = (0..17).any(peak);
             (
                 format!(
                     "maximum at 0: {}; inside (0°, 90°): {}; inside (−90°, 0°): {}",
@@ -645,7 +696,7 @@ fn rows(gs: &[Group]) -> Vec<Row> {
     ));
     // Fig. 13: θ1 against ρ.
     let (g, v) = match extremum(&ca, THETA1, -1.0) {
-        Some(m) if covers(&ca, 0.0, 90.0) => (
+        Some(m) if covers(&ca, 0.0, 90.0, GRID) => (
             format!("smallest θ1 at ρ = {}", pm(m.rho, 3)),
             Verdict::of(near(m.rho, 0.6, 0.05)),
         ),
@@ -664,7 +715,7 @@ fn rows(gs: &[Group]) -> Vec<Row> {
     // Fig. 14: P3's maximum.
     for (name, s) in [("CA", &ca), ("CD", &cd)] {
         let (g, v) = match extremum(s, |g| g.p_q[3], 1.0) {
-            Some(m) if covers(s, 0.0, 90.0) => (
+            Some(m) if covers(s, 0.0, 90.0, GRID) => (
                 format!("largest P3 = {} at ρ = {:.3}", pm(m.p_q[3], 3), m.rho.mean),
                 Verdict::of(near(m.rho, 0.7, 0.05)),
             ),
@@ -687,7 +738,9 @@ fn rows(gs: &[Group]) -> Vec<Row> {
                 (
                     r,
                     q,
-                    connectivity_at(gs, name, r).map(|c| largest_q(&c.p_q)),
+                    connectivity_at(gs, name, r)
+                        .filter(|c| c.theta_c[1] - c.theta_c[0] <= GRID)
+                        .map(|c| largest_q(&c.p_q)),
                 )
             })
             .collect();
@@ -701,7 +754,7 @@ fn rows(gs: &[Group]) -> Vec<Row> {
             .join("; ");
         let all = found.iter().all(|f| f.2.is_some());
         let s = series(gs, name);
-        let v = if !all && !covers(&s, 0.0, 90.0) {
+        let v = if !all && !covers(&s, 0.0, 90.0, GRID) {
             Verdict::NoData
         } else {
             Verdict::of(found.iter().all(|(_, q, got)| *got == Some(*q)))
@@ -736,7 +789,7 @@ fn rows(gs: &[Group]) -> Vec<Row> {
                     format!("ρ = {x:.3}"),
                     Verdict::of((x - paper).abs() <= 0.05),
                 ),
-                None if covers(&s, 0.0, 90.0) => ("not crossed".into(), Verdict::Differs),
+                None if covers(&s, 0.0, 90.0, GRID) => ("not crossed".into(), Verdict::Differs),
                 None => no("crossing"),
             };
             out.push(row(
@@ -756,21 +809,36 @@ fn rows(gs: &[Group]) -> Vec<Row> {
             connectivity_at(gs, "ca", rho),
         ) {
             (Some(c), Some(a)) => {
-                let mut wrong = false;
-                let parts: Vec<String> = (1..=6)
-                    .map(|q| {
-                        let d = diff(c.p_q[q], a.p_q[q]);
-                        let against = signs[q - 1] * d.mean < -2.0 * d.sem;
-                        wrong |= against;
-                        format!(
-                            "P{q} {:+.3}±{:.3}{}",
-                            d.mean,
-                            d.sem,
-                            if against { " ✗" } else { "" }
-                        )
-                    })
-                    .collect();
-                (parts.join(", "), Verdict::of(!wrong))
+                if c.theta_c[1] - c.theta_c[0] > GRID || a.theta_c[1] - a.theta_c[0] > GRID {
+                    no(&format!(
+                        "CD and CA groups within {GRID}° bracketing ρ = {rho}"
+                    ))
+                } else {
+                    let (mut wrong, mut right) = (0, 0);
+                    let parts: Vec<String> = (1..=6)
+                        .map(|q| {
+                            let d = diff(c.p_q[q], a.p_q[q]);
+                            let against = signs[q - 1] * d.mean < -2.0 * d.sem;
+                            let with = signs[q - 1] * d.mean > 2.0 * d.sem;
+                            wrong += against as usize;
+                            right += with as usize;
+                            format!(
+                                "P{q} {:+.3}±{:.3}{}",
+                                d.mean,
+                                d.sem,
+                                if against { " ✗" } else { "" }
+                            )
+                        })
+                        .collect();
+                    let v = if wrong > 0 {
+                        Verdict::Differs
+                    } else if right >= 3 {
+                        Verdict::Agrees
+                    } else {
+                        Verdict::Unresolved
+                    };
+                    (parts.join(", "), v)
+                }
             }
             _ => no(&format!("CD and CA groups bracketing ρ = {rho}")),
         };
@@ -782,29 +850,34 @@ fn rows(gs: &[Group]) -> Vec<Row> {
             v,
         ));
     }
-    // §III A: how many CA packings must rearrange.
-    let checked: Vec<&&Group> = ca.iter().filter(|g| g.statics.0 > 0).collect();
-    let (g, v) = if checked.is_empty() {
-        no("run with the statics verdict (granrec sweep --statics)")
+    // §III A: how many CA packings must rearrange, angle by angle: an
+    // angle counts as unstable when most of its checked runs are
+    // inadmissible.
+    let checked: Vec<&Group> = ca.iter().filter(|g| g.statics.0 > 0).copied().collect();
+    let inner: Vec<&Group> = checked
+        .iter()
+        .filter(|g| g.theta_c > 0.0 && g.theta_c < 90.0)
+        .copied()
+        .collect();
+    let (g, v) = if inner.is_empty() {
+        no("run with the statics verdict at 0 < θc < 90° (granrec sweep --statics)")
     } else {
-        let inner: Vec<&&&Group> = checked
+        let unstable = inner
             .iter()
-            .filter(|g| g.theta_c > 0.0 && g.theta_c < 90.0)
-            .collect();
-        let (n, bad) = inner
-            .iter()
-            .fold((0, 0), |a, g| (a.0 + g.statics.0, a.1 + g.statics.1));
+            .filter(|g| 2 * g.statics.1 > g.statics.0)
+            .count();
         (
             format!(
-                "{bad} of {n} inadmissible over 0 < θc < 90° ({})",
+                "{unstable} of {} angles unstable (inadmissible runs / runs checked: {})",
+                inner.len(),
                 checked
                     .iter()
                     .map(|g| format!("{}°: {}/{}", g.theta_c, g.statics.1, g.statics.0))
                     .collect::<Vec<_>>()
                     .join(", ")
             ),
-            if covers(&checked.iter().map(|g| **g).collect::<Vec<_>>(), 0.0, 90.0) {
-                Verdict::of(n > 0 && bad * 10 >= n * 9)
+            if covers(&checked, 0.0, 90.0, 10.0) {
+                Verdict::of(unstable * 10 >= inner.len() * 9)
             } else {
                 Verdict::NoData
             },
@@ -813,7 +886,7 @@ fn rows(gs: &[Group]) -> Vec<Row> {
     out.push(row(
         "§III A",
         "CA packings that cannot stay at rest under the CD laws",
-        "unstable \"for nearly all values of the critical angle\" (≥ 90 % of runs at 0 < θc < 90°)",
+        "unstable \"for nearly all values of the critical angle\" (≥ 90 % of the angles 0 < θc < 90° checked, with no gap over 10°)",
         g,
         v,
     ));
@@ -830,7 +903,7 @@ pub(super) fn markdown(gs: &[Group], inputs: &[String]) -> String {
     let mut s = String::new();
     s.push_str("# granrec against the paper, claim by claim\n\n");
     s.push_str(&format!(
-        "Generated by `granrec figures` from {} (do not edit: a test regenerates it). ",
+        "Generated by `granrec figures` from {}: regenerate it rather than edit it. ",
         inputs
             .iter()
             .map(|i| format!("`{i}`"))
@@ -860,17 +933,22 @@ pub(super) fn markdown(gs: &[Group], inputs: &[String]) -> String {
          between two angle groups is interpolated linearly between the two adjacent groups that \
          bracket it. A value **agrees** when |granrec − paper| ≤ tol + 2 standard errors, where \
          tol, given in the paper column, is the precision of the paper's value. A sign claim \
-         agrees when no difference has the other sign beyond two standard errors. A claim over a \
-         range of θc waits (\"no data yet\") until the method's runs cover that range. Why \
+         differs when a difference has the other sign beyond two standard errors, and agrees \
+         when none does and at least half have the claimed sign beyond two (otherwise: not \
+         resolved). Standard errors of two groups are combined as independent, which is \
+         conservative where they share seeds. No value is interpolated across a step between \
+         angle groups wider than 2.5°, nor does such a step count as covering a range. A claim \
+         over a range of θc waits (\"no data yet\") until the method's runs cover that range. Why \
          granrec differs where it does: docs/physics.md, \"granrec against the paper\".\n\n",
     );
     let rows = rows(gs);
     let count = |v: Verdict| rows.iter().filter(|r| r.verdict == v).count();
     s.push_str(&format!(
-        "{} claims: {} agree, {} differ, {} wait for data.\n\n",
+        "{} claims: {} agree, {} differ, {} not resolved, {} wait for data.\n\n",
         rows.len(),
         count(Verdict::Agrees),
         count(Verdict::Differs),
+        count(Verdict::Unresolved),
         count(Verdict::NoData)
     ));
     s.push_str("| source | claim | the paper | granrec | verdict |\n|---|---|---|---|---|\n");

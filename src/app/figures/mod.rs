@@ -1,12 +1,13 @@
-//! The paper's figures from a results file: PNG (plotters) and CSV for
-//! Figs. 2 and 6–15, means over seeds with standard errors as error bars.
+//! The paper's figures from one or more results files: PNG (plotters) and
+//! CSV for Figs. 2 and 6–15, means over seeds with standard errors as error
+//! bars, and `comparison.md`, the paper's claims against the results.
 //!
-//! Curves against θc group the runs by (method, θc). Curves against ρ use
-//! the same groups, one point per group at its mean ρ. The packing regimes
-//! are read off the data: along ρ (all methods pooled, groups sorted by ρ)
-//! the boundaries are where the largest connectivity `P_q` changes from
-//! q = 2 to 3 and from 3 to 4 (paper §IV: 0.6 and 0.7), and where z
-//! reaches 4 (paper: ρ ≈ 0.8).
+//! Curves against θc group the runs by (method, substrate, θc): each
+//! method and substrate is a series. Curves against ρ use the same groups,
+//! one point per group at its mean ρ. The packing regimes are read off
+//! each series' data (its groups sorted by ρ): the boundaries are where the
+//! largest connectivity `P_q` changes from q = 2 to 3 and from 3 to 4
+//! (paper §IV: 0.6 and 0.7), and where z reaches 4 (paper: ρ ≈ 0.8).
 
 pub use crate::analysis::stats::Stat;
 mod comparison;
@@ -20,7 +21,7 @@ pub use curves::*;
 pub(crate) use plot::*;
 use write::*;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result, bail, ensure};
 use plotters::prelude::*;
 use serde_json::Value;
 use std::collections::BTreeMap;
@@ -83,8 +84,8 @@ pub fn groups(paths: &[std::path::PathBuf]) -> Result<Vec<Group>> {
     {
         bail!(
             "the results mix runs of different configurations, which figures would average \
-             together: {} ({} line {}) and {} ({} line {}); give each configuration its own \
-             figures",
+             together: {} ({} line {}) and {} ({} line {}); draw each configuration's figures \
+             with its own granrec figures command",
             config(&first.value),
             first_file,
             first.line,
@@ -95,23 +96,35 @@ pub fn groups(paths: &[std::path::PathBuf]) -> Result<Vec<Group>> {
     }
     // Runs are taken in key order (sums over seeds in a fixed order,
     // whatever the order of the files).
-    let mut by_key: BTreeMap<&str, Value> = BTreeMap::new();
-    for (_, r) in &runs {
+    // The same key twice must be the same run (as `granrec merge` asks);
+    // the copy that carries more (a statics verdict, p(θ)) is kept.
+    let mut by_key: BTreeMap<&str, (&str, &crate::app::sweep::Run)> = BTreeMap::new();
+    for (file, r) in &runs {
+        use crate::app::sweep::{fields, physics};
         match by_key.get_mut(r.key.as_str()) {
             None => {
-                by_key.insert(r.key.as_str(), r.value.clone());
+                by_key.insert(r.key.as_str(), (file, r));
             }
-            Some(kept) => {
-                if kept.get("statics").is_none()
-                    && let Some(v) = r.value.get("statics")
-                {
-                    kept["statics"] = v.clone();
+            Some((kept_file, kept)) => {
+                ensure!(
+                    physics(&kept.value) == physics(&r.value),
+                    "two different runs under key {}: {} line {} and {} line {}",
+                    r.key,
+                    kept_file,
+                    kept.line,
+                    file,
+                    r.line
+                );
+                if fields(&r.value) > fields(&kept.value) {
+                    *kept_file = file;
+                    *kept = r;
                 }
             }
         }
     }
+    let by_key: BTreeMap<&str, &Value> = by_key.iter().map(|(k, (_, r))| (*k, &r.value)).collect();
     let mut by: BTreeMap<(String, String, i64), Vec<&Value>> = BTreeMap::new();
-    for v in by_key.values() {
+    for &v in by_key.values() {
         let m = v["method"].as_str().unwrap_or("?").to_string();
         let sub = v["substrate"].as_str().unwrap_or("row").to_string();
         let t = v["theta_c_deg"]

@@ -83,8 +83,13 @@ pub(super) fn chart(
     // by its width), so it never hides a curve and the axes keep their range.
     let labels: Vec<&str> = series.iter().map(|s| s.0.as_str()).collect();
     let (bw, bh) = legend_box(&labels);
+    // The paper's range, grown (with the usual padding) where data lie
+    // beyond it.
     let fit = |paper: Option<(f64, f64)>, lo: f64, hi: f64, pad: f64| match paper {
-        Some((a, b)) => (a.min(lo), b.max(hi)),
+        Some((a, b)) => (
+            if lo < a { lo - pad } else { a },
+            if hi > b { hi + pad } else { b },
+        ),
         None => (lo - pad, hi + pad),
     };
     let (xr, yr) = (fit(axes.x, x0, x1, dx), fit(axes.y, y0, y1, dy));
@@ -119,7 +124,10 @@ pub(super) fn chart(
             [(x, yr.0), (x, yr.1)],
             BLACK.mix(0.45).stroke_width(1),
         ))?;
+        // Backend pixels are absolute; `plot` starts below the title.
+        let (bx, by) = plot.get_base_pixel();
         let (px, top) = c.backend_coord(&(x, yr.1));
+        let (px, top) = (px - bx, top - by);
         let row = top - 14 * (vlines.len() - k) as i32;
         plot.draw(&PathElement::new(
             vec![(px, row + 6), (px, top)],

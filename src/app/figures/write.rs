@@ -49,15 +49,43 @@ pub(super) fn write_into(
             })
             .collect()
     };
-    let regimes = regimes(&gs);
-    let vlines: Vec<(f64, &str)> = [
-        (regimes.chaining_to_branching, "P2→P3 largest"),
-        (regimes.branching_to_piling, "P3→P4 largest"),
-        (regimes.z_reaches_4, "z = 4"),
-    ]
-    .into_iter()
-    .filter_map(|(x, l)| x.map(|x| (x, l)))
-    .collect();
+    // The curves (series of more than one group), two at most where they
+    // share a figure by families (solid, dashed: Fig. 14).
+    let curves: Vec<&String> = methods
+        .iter()
+        .filter(|m| gs.iter().filter(|g| &&g.name() == m).count() > 1)
+        .collect();
+    let families: Vec<&String> = curves.iter().take(2).copied().collect();
+    // Regimes are read off each method's own groups (pooling CA and CD
+    // along ρ would mix two noisy sequences). Lines are drawn for the
+    // curves, named by method where there are several.
+    let regimes: BTreeMap<String, Regimes> = methods
+        .iter()
+        .map(|m| {
+            let own: Vec<Group> = gs.iter().filter(|g| &g.name() == m).cloned().collect();
+            (m.clone(), regimes(&own))
+        })
+        .collect();
+    let vlabels: Vec<(f64, String)> = curves
+        .iter()
+        .flat_map(|m| {
+            let r = &regimes[*m];
+            let who = if curves.len() > 1 {
+                format!("{}: ", m.to_uppercase())
+            } else {
+                String::new()
+            };
+            [
+                (r.chaining_to_branching, "P2→P3 largest"),
+                (r.branching_to_piling, "P3→P4 largest"),
+                (r.z_reaches_4, "z = 4"),
+            ]
+            .into_iter()
+            .filter_map(move |(x, l)| x.map(|x| (x, format!("{who}{l}"))))
+            .collect::<Vec<_>>()
+        })
+        .collect();
+    let vlines: Vec<(f64, &str)> = vlabels.iter().map(|(x, l)| (*x, l.as_str())).collect();
     let mut emit = |name: &str,
                     title: &str,
                     (xl, yl): (&str, &str),
@@ -192,13 +220,8 @@ pub(super) fn write_into(
     )?;
     // Fig. 14: P_q(ρ), one series per method and q (a second method's
     // dashed), each method's groups sorted by ρ.
-    // Two families at most (solid, dashed), of the series that are curves
-    // (more than one group); a single group is in the CSV.
-    let families: Vec<&String> = methods
-        .iter()
-        .filter(|m| gs.iter().filter(|g| &&g.name() == m).count() > 1)
-        .take(2)
-        .collect();
+    // Two families at most (solid, dashed); a single group, or a third
+    // series, is in the CSV.
     let pq: Vec<Series> = families
         .iter()
         .flat_map(|&m| {

@@ -3,11 +3,13 @@
 use super::*;
 
 /// A run without what legitimately differs between two computations of it
-/// (the wall time, its index in the sweep that made it, the version).
-pub(super) fn physics(v: &Value) -> Value {
+/// (the wall time, its index in the sweep that made it, the version) and
+/// without what one computation may add to it (the statics verdict of
+/// `sweep --statics`, the `p_theta` older sweeps left out).
+pub(crate) fn physics(v: &Value) -> Value {
     let mut v = v.clone();
     if let Some(o) = v.as_object_mut() {
-        for k in ["wall_s", "index", "granrec_version"] {
+        for k in ["wall_s", "index", "granrec_version", "statics", "p_theta"] {
             o.remove(k);
         }
     }
@@ -68,6 +70,10 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeReport> {
                     r.line
                 );
                 report.duplicates += 1;
+                // The copy that carries more (a statics verdict, p(θ)) is kept.
+                if fields(&r.value) > fields(&first.value) {
+                    all[*i] = r;
+                }
                 continue;
             }
             by_key.insert(r.key.clone(), (p.clone(), all.len()));
@@ -82,6 +88,11 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeReport> {
     write_canonical(out, all, held.is_none())?;
     drop(held);
     Ok(report)
+}
+
+/// How many fields a record has.
+pub(crate) fn fields(v: &Value) -> usize {
+    v.as_object().map_or(0, |o| o.len())
 }
 
 pub(super) fn same_path(a: &Path, b: &Path) -> bool {
