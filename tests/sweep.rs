@@ -394,6 +394,59 @@ fn two_sweeps_sharing_a_file_both_survive_completion() {
     assert_eq!(order[0].0, 30, "the 30-disk run comes first");
 }
 
+/// A run recomputed with a statics verdict (`sweep --statics`) is the same
+/// run: merge keeps one copy, the one with the verdict, whichever file
+/// lists it first; figures count it once and read its verdict.
+#[test]
+fn a_copy_with_the_statics_verdict_is_the_same_run_and_is_kept() {
+    let d = dir("richer");
+    let a = d.join("a.jsonl");
+    small_sweep(&a, &["--theta-c", "0,40", "--seeds", "2"]);
+    let text = std::fs::read_to_string(&a).unwrap();
+    let mut lines: Vec<Value> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    lines[1]["statics"] = serde_json::json!("inadmissible");
+    let key = lines[1]["key"].as_str().unwrap().to_string();
+    let b = d.join("b.jsonl");
+    std::fs::write(
+        &b,
+        lines
+            .iter()
+            .map(|v| v.to_string() + "\n")
+            .collect::<String>(),
+    )
+    .unwrap();
+    let out = d.join("merged.jsonl");
+    let (ok, err) = granrec(&[
+        "merge",
+        "--out",
+        out.to_str().unwrap(),
+        a.to_str().unwrap(),
+        b.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let merged = content(&out);
+    assert_eq!(merged.len(), 4, "each run once");
+    let kept = merged.iter().find(|r| r["key"] == key.as_str()).unwrap();
+    assert_eq!(kept["statics"], "inadmissible", "the richer copy is kept");
+    let figs = d.join("figs");
+    let (ok, err) = granrec(&[
+        "figures",
+        a.to_str().unwrap(),
+        b.to_str().unwrap(),
+        "--out",
+        figs.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let csv = std::fs::read_to_string(figs.join("fig06_rho_theta.csv")).unwrap();
+    assert!(
+        csv.lines().skip(1).all(|l| l.ends_with(",2")),
+        "two runs per group, not four:\n{csv}"
+    );
+}
+
 #[test]
 fn merge_refuses_two_different_runs_under_one_key() {
     let d = dir("conflict");
