@@ -164,7 +164,9 @@ fn a_claim_agrees_differs_or_waits_by_the_stated_rule() {
     let out = d.join("b");
     figures(&[&p], &out);
     let md = std::fs::read_to_string(out.join("comparison.md")).unwrap();
-    assert_eq!(verdict(&md, "CD's ρ at θc = 50°"), "**differs**", "{md}");
+    // A difference whose reason is known carries it after the verdict.
+    let v = verdict(&md, "CD's ρ at θc = 50°");
+    assert!(v.starts_with("**differs** ("), "{v}\n{md}");
     assert_eq!(verdict(&md, "CA's ρ at θc = 50°"), "agrees");
 
     // Groups 20° apart are not interpolated across: the claim waits.

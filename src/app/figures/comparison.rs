@@ -348,13 +348,19 @@ fn rows(gs: &[Group]) -> Vec<Row> {
             Some(x) => (pm(x, 3), Verdict::of(near(x, paper, tol))),
             None => no(&format!("{name} runs at or around θc = 50°")),
         };
-        out.push(row(
-            "§III A",
-            &format!("{name}'s ρ at θc = 50°"),
-            &format!("{paper:.2} (±{tol})"),
-            g,
-            v,
-        ));
+        out.push(
+            row(
+                "§III A",
+                &format!("{name}'s ρ at θc = 50°"),
+                &format!("{paper:.2} (±{tol})"),
+                g,
+                v,
+            )
+            .why(
+                "CA lies below the paper's 0.45 too: likely a common offset, such as the band ρ \
+                 is measured in, which the paper does not state",
+            ),
+        );
     }
     let gap: Vec<(f64, Stat)> = cd
         .iter()
@@ -889,6 +895,10 @@ fn rows(gs: &[Group]) -> Vec<Row> {
         "unstable \"for nearly all values of the critical angle\" (≥ 90 % of the angles 0 < θc < 90° checked, with no gap over 10°)",
         g,
         v,
+    )
+    .why(
+        "at small θc nearly every CA disk rests in a two-sided pocket; the paper itself finds the \
+         rearrangements weak in the dense limit",
     ));
     out
 }
