@@ -126,14 +126,6 @@ fn covers(s: &[&Group], lo: f64, hi: f64, gap: f64) -> bool {
     }
 }
 
-fn lerp(a: Stat, b: Stat, t: f64) -> Stat {
-    Stat {
-        mean: (1.0 - t) * a.mean + t * b.mean,
-        sem: (((1.0 - t) * a.sem).powi(2) + (t * b.sem).powi(2)).sqrt(),
-        n: a.n.min(b.n),
-    }
-}
-
 fn diff(a: Stat, b: Stat) -> Stat {
     Stat {
         mean: a.mean - b.mean,

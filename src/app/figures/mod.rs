@@ -204,6 +204,16 @@ pub struct ConnectivityAt {
     pub p_q: [Stat; 7],
 }
 
+/// Linear interpolation between two groups' statistics at weight `t` of
+/// `b`; the standard error combines the two as independent.
+pub(super) fn lerp(a: Stat, b: Stat, t: f64) -> Stat {
+    Stat {
+        mean: (1.0 - t) * a.mean + t * b.mean,
+        sem: (((1.0 - t) * a.sem).powi(2) + (t * b.sem).powi(2)).sqrt(),
+        n: a.n.min(b.n),
+    }
+}
+
 pub fn connectivity_at(groups: &[Group], name: &str, rho: f64) -> Option<ConnectivityAt> {
     let mut g: Vec<&Group> = groups
         .iter()
@@ -224,14 +234,7 @@ pub fn connectivity_at(groups: &[Group], name: &str, rho: f64) -> Option<Connect
     })?;
     let (g0, g1) = (w[0], w[1]);
     let t = (rho - g0.rho.mean) / (g1.rho.mean - g0.rho.mean);
-    let p_q = std::array::from_fn(|q| {
-        let (a, b) = (g0.p_q[q], g1.p_q[q]);
-        Stat {
-            mean: (1.0 - t) * a.mean + t * b.mean,
-            sem: (((1.0 - t) * a.sem).powi(2) + (t * b.sem).powi(2)).sqrt(),
-            n: a.n.min(b.n),
-        }
-    });
+    let p_q = std::array::from_fn(|q| lerp(g0.p_q[q], g1.p_q[q], t));
     Some(ConnectivityAt {
         method: name.to_string(),
         rho,
