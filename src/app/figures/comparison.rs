@@ -349,8 +349,8 @@ fn rows(gs: &[Group]) -> Vec<Row> {
                 v,
             )
             .why(
-                "CA lies below the paper's 0.45 too: likely a common offset, such as the band ρ \
-                 is measured in, which the paper does not state",
+                "within what the band allows: the paper does not state it, and a band kept \
+                 away from the surface raises CA's and CD's ρ towards its values",
             ),
         );
     }
@@ -759,7 +759,7 @@ fn rows(gs: &[Group]) -> Vec<Row> {
         };
         out.push(row(
             "§IV B",
-            &format!("{}'s largest P_q", name.to_uppercase()),
+            &format!("{}'s largest P_q", super::label(name)),
             "P2 at ρ = 0.5, P3 at 0.65, P4 at 0.75 and 0.8",
             text,
             v,
@@ -792,7 +792,7 @@ fn rows(gs: &[Group]) -> Vec<Row> {
             };
             out.push(row(
                 "§IV",
-                &format!("{}: {what}", name.to_uppercase()),
+                &format!("{}: {what}", super::label(name)),
                 &format!("at ρ = {paper} (\"approximate\": ±0.05)"),
                 g,
                 v,
@@ -925,7 +925,7 @@ pub(super) fn markdown(gs: &[Group], inputs: &[String]) -> String {
         let wall: f64 = g.iter().map(|g| g.wall_s).sum();
         s.push_str(&format!(
             "- {}: {}; {}\n",
-            n.to_uppercase(),
+            super::label(n),
             coverage(&g),
             duration(wall)
         ));

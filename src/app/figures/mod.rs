@@ -51,6 +51,9 @@ pub struct Group {
 impl Group {
     /// The series this group belongs to: its method, and its substrate when
     /// that is not the paper's row (`ca`, `ca floor`).
+    /// The series' key: the method, then the substrate where it is not the
+    /// paper's row (`ca`, `cd`, `ca floor`); [`label`] is how figures and
+    /// tables print it.
     pub fn name(&self) -> String {
         if self.substrate == "row" {
             self.method.clone()
@@ -308,4 +311,31 @@ pub fn write_all(
     bar.finish_and_clear();
     stage.commit(final_out, &written)?;
     Ok(written)
+}
+
+/// A series as figures and tables name it: the method in capitals, the
+/// substrate in parentheses (`ca floor` → `CA (floor)`).
+pub fn label(name: &str) -> String {
+    match name.split_once(' ') {
+        Some((method, substrate)) => format!("{} ({substrate})", method.to_uppercase()),
+        None => name.to_uppercase(),
+    }
+}
+
+/// The inverse of [`label`], for the CSV files' method column: the series'
+/// key (`CA (floor)` → `ca floor`).
+pub fn key(label: &str) -> String {
+    label.to_lowercase().replace(['(', ')'], "")
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn a_series_label_prints_the_substrate_apart_and_maps_back_to_its_key() {
+        assert_eq!(super::label("ca"), "CA");
+        assert_eq!(super::label("ca floor"), "CA (floor)");
+        for name in ["ca", "cd", "ca floor", "cd floor"] {
+            assert_eq!(super::key(&super::label(name)), name);
+        }
+    }
 }

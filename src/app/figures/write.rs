@@ -26,7 +26,7 @@ pub(super) fn write_into(
             .iter()
             .map(|m| {
                 (
-                    m.to_uppercase(),
+                    super::label(m),
                     gs.iter()
                         .filter(|g| &g.name() == m)
                         .map(|g| (g.theta_c, f(g)))
@@ -45,7 +45,7 @@ pub(super) fn write_into(
                     .map(|g| (g.rho.mean, f(g)))
                     .collect();
                 v.sort_by(|a, b| a.0.total_cmp(&b.0));
-                (m.to_uppercase(), v)
+                (super::label(m), v)
             })
             .collect()
     };
@@ -71,7 +71,7 @@ pub(super) fn write_into(
         .flat_map(|m| {
             let r = &regimes[*m];
             let who = if curves.len() > 1 {
-                format!("{}: ", m.to_uppercase())
+                format!("{}: ", super::label(m))
             } else {
                 String::new()
             };
@@ -101,7 +101,7 @@ pub(super) fn write_into(
         for (s, pts) in &series {
             for (x, y) in pts {
                 rows.push(vec![
-                    s.to_lowercase(),
+                    super::key(s),
                     x.to_string(),
                     y.mean.to_string(),
                     y.sem.to_string(),
@@ -231,7 +231,7 @@ pub(super) fn write_into(
                 .collect();
             own.sort_by(|a, b| a.rho.mean.total_cmp(&b.rho.mean));
             let prefix = if families.len() > 1 {
-                format!("{} ", m.to_uppercase())
+                format!("{} ", super::label(m))
             } else {
                 String::new()
             };
@@ -291,11 +291,11 @@ pub(super) fn write_into(
             .collect();
         let label = |c: &ConnectivityAt| {
             if c.theta_c[0] == c.theta_c[1] {
-                format!("{} (θc = {}°)", c.method.to_uppercase(), c.theta_c[0])
+                format!("{} (θc = {}°)", super::label(&c.method), c.theta_c[0])
             } else {
                 format!(
                     "{} (between θc = {}° and {}°)",
-                    c.method.to_uppercase(),
+                    super::label(&c.method),
                     c.theta_c[0],
                     c.theta_c[1]
                 )
@@ -368,7 +368,7 @@ pub(super) fn write_into(
     let polar_series: Vec<(String, Vec<f64>)> = gs
         .iter()
         .filter(|g| g.theta_c == 0.0)
-        .filter_map(|g| g.p_theta.clone().map(|h| (g.name().to_uppercase(), h)))
+        .filter_map(|g| g.p_theta.clone().map(|h| (super::label(&g.name()), h)))
         .collect();
     if !polar_series.is_empty() {
         polar(
@@ -380,7 +380,7 @@ pub(super) fn write_into(
         for (m, h) in &polar_series {
             for (i, p) in h.iter().enumerate() {
                 rows.push(vec![
-                    m.to_lowercase(),
+                    super::key(m),
                     (-85.0 + 5.0 * i as f64).to_string(),
                     p.to_string(),
                 ]);
