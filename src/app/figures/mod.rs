@@ -49,8 +49,6 @@ pub struct Group {
 }
 
 impl Group {
-    /// The series this group belongs to: its method, and its substrate when
-    /// that is not the paper's row (`ca`, `ca floor`).
     /// The series' key: the method, then the substrate where it is not the
     /// paper's row (`ca`, `cd`, `ca floor`); [`label`] is how figures and
     /// tables print it.
