@@ -1,7 +1,11 @@
 //! Which CA packings are statically admissible under the CD contact laws
-//! (`granrec::analysis::statics`): over critical angles and seeds.
-//!   cargo run --release --example statics -- DISKS WIDTH_D SEEDS THETA_C...
-use granrec::analysis::statics::{Statics, check};
+//! (`granrec::analysis::statics`): over critical angles and seeds, decided
+//! by each method on its own (the simplex, whose numerical failures are
+//! counted, and the interior-point method) and by `check`, which uses the
+//! second where the first fails. The simplex can take minutes on one
+//! 1000-disk packing at small θc; `SIMPLEX=0` leaves it out.
+//!   [SIMPLEX=0] cargo run --release --example statics -- DISKS WIDTH_D SEEDS THETA_C...
+use granrec::analysis::statics::{Solver, Statics, check_with};
 use granrec::cd::CdParams;
 use granrec::deposition::deposit_ca;
 use granrec::scene::Scene;
@@ -13,12 +17,16 @@ fn main() -> anyhow::Result<()> {
         .collect::<Result<Vec<f64>, _>>()?;
     anyhow::ensure!(
         a.len() >= 4,
-        "usage: statics DISKS WIDTH_D SEEDS THETA_C..."
+        "usage: [SIMPLEX=0] statics DISKS WIDTH_D SEEDS THETA_C..."
     );
-    println!("| θc | admissible CA packings |");
-    println!("|---|---|");
+    let with_simplex = std::env::var("SIMPLEX").map_or(true, |v| v != "0");
+    println!(
+        "| θc | interior point: admissible | simplex: admissible, failed | interior point s | simplex s |"
+    );
+    println!("|---|---|---|---|---|");
     for &tc in &a[3..] {
-        let mut ok = 0;
+        let (mut ip, mut simplex, mut failed) = (0, 0, 0);
+        let (mut t_ip, mut t_simplex) = (0.0, 0.0);
         for seed in 0..a[2] as i64 {
             let mut s = Scene::default();
             s.disks.count = a[0] as i64;
@@ -27,11 +35,34 @@ fn main() -> anyhow::Result<()> {
             s.release.seed = seed;
             let (bed, _) = deposit_ca(&s, &mut ())?;
             let law = CdParams::from_scene(&s).law;
-            if check(&bed, &law, 1e-9 * s.diameter())? == Statics::Admissible {
-                ok += 1;
+            let tol = 1e-9 * s.diameter();
+            let t = std::time::Instant::now();
+            let by_ip = check_with(&bed, &law, tol, Solver::InteriorPoint)?;
+            t_ip += t.elapsed().as_secs_f64();
+            ip += (by_ip == Statics::Admissible) as usize;
+            if !with_simplex {
+                continue;
+            }
+            let t = std::time::Instant::now();
+            let by_simplex = check_with(&bed, &law, tol, Solver::Simplex);
+            t_simplex += t.elapsed().as_secs_f64();
+            match by_simplex {
+                Ok(v) => {
+                    anyhow::ensure!(
+                        v == by_ip,
+                        "θc {tc}, seed {seed}: the simplex says {v:?}, the interior-point method {by_ip:?}"
+                    );
+                    simplex += (v == Statics::Admissible) as usize;
+                }
+                Err(_) => failed += 1,
             }
         }
-        println!("| {tc}° | {ok} of {} |", a[2]);
+        let n = a[2];
+        if with_simplex {
+            println!("| {tc}° | {ip} of {n} | {simplex}, {failed} | {t_ip:.2} | {t_simplex:.2} |");
+        } else {
+            println!("| {tc}° | {ip} of {n} | – | {t_ip:.2} | – |");
+        }
     }
     Ok(())
 }

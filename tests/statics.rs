@@ -5,7 +5,7 @@
 mod common;
 
 use glam::DVec2;
-use granrec::analysis::statics::{Statics, check};
+use granrec::analysis::statics::{Solver, Statics, check, check_with};
 use granrec::cd::CdParams;
 use granrec::deposition::{deposit_ca, run};
 use granrec::scene::{Method, Scene, SubstrateKind};
@@ -34,8 +34,16 @@ fn branch(s: &Scene, k: usize, theta_deg: f64) -> Bed {
     bed_with(s, &free)
 }
 
+/// The verdict of [`check`], after asserting that both methods, the
+/// simplex and the interior-point method, reach it on their own.
 fn verdict(s: &Scene, bed: &Bed) -> Statics {
-    check(bed, &CdParams::from_scene(s).law, 1e-9 * s.diameter()).unwrap()
+    let law = CdParams::from_scene(s).law;
+    let tol = 1e-9 * s.diameter();
+    let v = check(bed, &law, tol).unwrap();
+    for solver in [Solver::Simplex, Solver::InteriorPoint] {
+        assert_eq!(check_with(bed, &law, tol, solver).unwrap(), v, "{solver:?}");
+    }
+    v
 }
 
 /// Asserts that a line of `k` disks on the fixed disk is static at
@@ -152,6 +160,54 @@ fn ca_packings_are_static_at_ninety_degrees_and_not_a_few_degrees_below() {
         assert_eq!(verdict(&s, &bed), Statics::Admissible, "90°, seed {seed}");
         let (s, bed) = ca_packing(85.0, 1000, 32.0, seed);
         assert_eq!(verdict(&s, &bed), Statics::Inadmissible, "85°, seed {seed}");
+    }
+}
+
+#[test]
+fn the_two_methods_agree_on_ca_packings_of_every_kind() {
+    // Small CA packings over the range of θc, admissible and not: wherever
+    // the simplex decides, the interior-point method decides the same
+    // (`verdict` asserts it). Both verdicts must occur, or the comparison
+    // would say nothing about one of them.
+    let mut seen = [0; 2];
+    for tc in [2.0, 10.0, 30.0, 60.0, 88.0, 90.0] {
+        for seed in 0..3 {
+            let (s, bed) = ca_packing(tc, 150, 8.0, seed);
+            seen[(verdict(&s, &bed) == Statics::Admissible) as usize] += 1;
+        }
+    }
+    assert!(
+        seen[0] > 0 && seen[1] > 0,
+        "inadmissible, admissible: {seen:?}"
+    );
+}
+
+#[test]
+fn a_packing_the_simplex_cannot_decide_is_decided_and_its_verdict_is_invariant() {
+    // A CA packing (θc = 30°, 100 disks, 6 d, seed 38) on which the
+    // simplex fails numerically ("no var can repair row …"), and which the
+    // simplex alone, before the interior-point method, left without a
+    // verdict. `check` must decide it, the interior-point method's way, and
+    // the verdict must not change under a translation of the periodic bed,
+    // which changes every rounding residue but not the physics.
+    let (s, bed) = ca_packing(30.0, 100, 6.0, 38);
+    let law = CdParams::from_scene(&s).law;
+    let tol = 1e-9 * s.diameter();
+    let v = check(&bed, &law, tol).expect("a verdict");
+    let ip = check_with(&bed, &law, tol, Solver::InteriorPoint).unwrap();
+    assert_eq!(v, ip);
+    for shift in [0.123, 0.37, 2.5] {
+        let mut moved = bed.clone();
+        for p in &mut moved.pos {
+            p.x = (p.x + shift * s.diameter()).rem_euclid(moved.width);
+        }
+        moved.reindex();
+        assert_eq!(
+            bed.contacts(tol).len(),
+            moved.contacts(tol).len(),
+            "shift {shift} d"
+        );
+        assert_eq!(check(&moved, &law, tol).unwrap(), v, "shift {shift} d");
     }
 }
 
