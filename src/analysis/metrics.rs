@@ -93,7 +93,6 @@ impl Fabric {
     }
 }
 
-/// Contact direction of a contact, folded into (−π/2, π/2].
 /// Contact tolerance of the metrics for a method, the one every measurement
 /// of a run uses, running (the recorder's) and final alike
 /// (docs/choices.md#contact-tolerances-of-the-metrics).
@@ -104,6 +103,7 @@ pub fn metric_contact_tol(scene: &crate::scene::Scene) -> f64 {
     }
 }
 
+/// Contact direction of a contact, folded into (−π/2, π/2].
 pub fn contact_angle(c: &Contact) -> f64 {
     fold_upper(angle_from_vertical(c.normal))
 }
