@@ -76,10 +76,16 @@ fn comparison_and_the_figures_data_regenerate_identically_from_the_committed_res
 /// A hand-made results file: `method` at the given (θc, ρ), two seeds each
 /// ±0.001 around ρ.
 fn results(path: &Path, groups: &[(&str, f64, f64)]) {
+    let two: Vec<(&str, f64, f64, usize)> = groups.iter().map(|&(m, t, r)| (m, t, r, 2)).collect();
+    results_of(path, &two);
+}
+
+/// [`results`] with the number of seeds of each group given.
+fn results_of(path: &Path, groups: &[(&str, f64, f64, usize)]) {
     let mut text = String::new();
     let mut i = 0;
-    for &(method, t, rho) in groups {
-        for seed in 0..2 {
+    for &(method, t, rho, seeds) in groups {
+        for seed in 0..seeds {
             let v = serde_json::json!({
                 "key": format!("{i:032x}"),
                 "granrec_version": "test",
@@ -183,6 +189,26 @@ fn a_claim_agrees_differs_or_waits_by_the_stated_rule() {
     figures(&[&p], &out);
     let md = std::fs::read_to_string(out.join("comparison.md")).unwrap();
     assert_eq!(verdict(&md, "CA's ρ at θc = 50°"), "no data yet", "{md}");
+
+    // A group of one run has no standard error: it enters no claim. CD's
+    // 51.75° group, 0.05 too dense with two runs (the case above), waits
+    // with one, and so does the claim it brackets.
+    results_of(
+        &p,
+        &[
+            ("ca", 49.0, 0.46, 2),
+            ("ca", 51.0, 0.44, 2),
+            ("cd", 49.5, 0.66, 2),
+            ("cd", 51.75, 0.64, 1),
+        ],
+    );
+    let out = d.join("single");
+    figures(&[&p], &out);
+    let md = std::fs::read_to_string(out.join("comparison.md")).unwrap();
+    assert_eq!(verdict(&md, "CD's ρ at θc = 50°"), "no data yet", "{md}");
+    assert_eq!(verdict(&md, "CA's ρ at θc = 50°"), "agrees");
+    // Its run still counts among the runs and their time.
+    assert!(md.contains("- CD: 3 runs at 2 angles"), "{md}");
 
     // Without CD runs, every claim that involves CD waits.
     results(&p, &[("ca", 49.0, 0.46), ("ca", 51.0, 0.44)]);

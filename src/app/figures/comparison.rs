@@ -262,8 +262,15 @@ fn largest_q(p: &[Stat; 7]) -> usize {
         .unwrap_or(0)
 }
 
-/// Every claim, in the paper's order.
+/// The fewest runs a group needs to enter a claim: one run has no standard
+/// error (its sem reads 0), and would be judged as if exact.
+const MIN_RUNS: usize = 2;
+
+/// Every claim, in the paper's order, from the groups of at least
+/// [`MIN_RUNS`] runs.
 fn rows(gs: &[Group]) -> Vec<Row> {
+    let gs: Vec<Group> = gs.iter().filter(|g| g.z.n >= MIN_RUNS).cloned().collect();
+    let gs = gs.as_slice();
     let ca = series(gs, "ca");
     let cd = series(gs, "cd");
     let floor = series(gs, "ca floor");
@@ -940,8 +947,10 @@ pub(super) fn markdown(gs: &[Group], inputs: &[String]) -> String {
          resolved). Standard errors of two groups are combined as independent, which is \
          conservative where they share seeds. No value is interpolated across a step between \
          angle groups wider than 2.5°, nor does such a step count as covering a range. A claim \
-         over a range of θc waits (\"no data yet\") until the method's runs cover that range. Why \
-         granrec differs where it does: docs/physics.md, \"granrec against the paper\".\n\n",
+         over a range of θc waits (\"no data yet\") until the method's runs cover that range. An \
+         angle group of a single run has no standard error and enters no claim until it has a \
+         second. Why granrec differs where it does: docs/physics.md, \"granrec against the \
+         paper\".\n\n",
     );
     let rows = rows(gs);
     let count = |v: Verdict| rows.iter().filter(|r| r.verdict == v).count();
