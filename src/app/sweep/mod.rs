@@ -37,7 +37,6 @@ use crate::app::report;
 use crate::deposition;
 use crate::scene::{Method, Scene};
 use anyhow::{Context, Result, anyhow, bail, ensure};
-use rayon::prelude::*;
 use serde_json::Value;
 use sha2::{Digest, Sha256};
 use std::collections::BTreeMap;

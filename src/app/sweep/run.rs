@@ -72,6 +72,37 @@ pub(super) fn same_file(_: &std::fs::File, _: &Path) -> bool {
     true
 }
 
+/// `f` on every item, on the current rayon pool's threads, each thread
+/// taking the next item not yet started: items start in the list's order,
+/// so a sweep interrupted early holds the first angles of its list whole.
+/// (A parallel iterator splits the list between the threads instead, and
+/// the second half's first item starts at once.) Results in list order.
+pub(super) fn in_list_order<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + Sync) -> Vec<R> {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    let next = AtomicUsize::new(0);
+    let out: Vec<Mutex<Option<R>>> = items.iter().map(|_| Mutex::new(None)).collect();
+    let workers = rayon::current_num_threads().clamp(1, items.len().max(1));
+    rayon::scope(|s| {
+        for _ in 0..workers {
+            s.spawn(|_| {
+                loop {
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    let Some(item) = items.get(i) else { break };
+                    let r = f(item);
+                    *out[i].lock().unwrap_or_else(|e| e.into_inner()) = Some(r);
+                }
+            });
+        }
+    });
+    out.into_iter()
+        .map(|m| {
+            m.into_inner()
+                .unwrap_or_else(|e| e.into_inner())
+                .expect("the scope ends when every item has run")
+        })
+        .collect()
+}
+
 /// Runs the jobs not yet in `out`, appending each result as it finishes.
 /// The file must be empty, absent or a granrec results file (it may hold
 /// other sweeps' runs: they are kept); see [`read_results`].
@@ -135,39 +166,39 @@ pub fn run_sweep(
     // no run starts or is written.
     let writer = Mutex::new((file, None::<anyhow::Error>));
     let poisoned = || anyhow!("a results writer failed");
-    let results: Vec<Result<bool>> = pending
-        .par_iter()
-        .map(|job| {
-            if writer.lock().map_err(|_| poisoned())?.1.is_some() {
-                return Ok(false);
-            }
-            let run = deposition::run(&job.scene, &mut ())?;
-            let mut report: report::Report = run.into();
-            if statics {
-                let law = crate::cd::CdParams::from_scene(&job.scene).law;
-                let tol = crate::analysis::metrics::metric_contact_tol(&job.scene);
-                report.statics = Some(crate::analysis::statics::check(&report.run.bed, &law, tol)?);
-            }
-            let line = record_line(job, &report)?;
-            let mut w = writer.lock().map_err(|_| poisoned())?;
-            let (f, failed) = &mut *w;
-            if failed.is_some() {
-                return Ok(false);
-            }
-            if let Err(e) = append(f, line.as_bytes(), out) {
-                *failed = Some(e);
-                return Ok(false);
-            }
-            bar.inc(1);
-            bar.set_message(format!(
-                "{} θc={} seed {}",
-                job.scene.method.name(),
-                job.scene.theta_c_deg,
-                job.scene.seed()
-            ));
-            Ok(true)
-        })
-        .collect();
+    let results: Vec<Result<bool>> = in_list_order(&pending, |job| {
+        if writer.lock().map_err(|_| poisoned())?.1.is_some() {
+            return Ok(false);
+        }
+        let run =
+            deposition::run(&job.scene, &mut ()).with_context(|| format!("run {}", job.key))?;
+        let mut report: report::Report = run.into();
+        if statics {
+            let law = crate::cd::CdParams::from_scene(&job.scene).law;
+            let tol = crate::analysis::metrics::metric_contact_tol(&job.scene);
+            let verdict = crate::analysis::statics::check(&report.run.bed, &law, tol)
+                .with_context(|| format!("run {}", job.key))?;
+            report.statics = Some(verdict);
+        }
+        let line = record_line(job, &report)?;
+        let mut w = writer.lock().map_err(|_| poisoned())?;
+        let (f, failed) = &mut *w;
+        if failed.is_some() {
+            return Ok(false);
+        }
+        if let Err(e) = append(f, line.as_bytes(), out) {
+            *failed = Some(e);
+            return Ok(false);
+        }
+        bar.inc(1);
+        bar.set_message(format!(
+            "{} θc={} seed {}",
+            job.scene.method.name(),
+            job.scene.theta_c_deg,
+            job.scene.seed()
+        ));
+        Ok(true)
+    });
     bar.finish_and_clear();
     let (file, failed) = writer.into_inner().map_err(|_| poisoned())?;
     if let Some(e) = failed {
@@ -276,4 +307,44 @@ pub(super) fn write_canonical(out: &Path, mut runs: Vec<Run>, new: bool) -> Resu
         crate::app::output::Sink::create(out)?
     };
     sink.commit(text.as_bytes())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::in_list_order;
+    use std::sync::{Condvar, Mutex};
+    use std::time::Duration;
+
+    #[test]
+    fn items_start_in_the_lists_order_on_every_thread() {
+        // Two threads. Item 0 waits until another item has started: the
+        // other thread's first item. Taking the next item not yet started,
+        // that is item 1; a split of the list between the threads (what a
+        // parallel iterator does) starts the second half's first instead.
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        let items: Vec<usize> = (0..40).collect();
+        let first_other = (Mutex::new(None::<usize>), Condvar::new());
+        let out = pool.install(|| {
+            in_list_order(&items, |&i| {
+                let (lock, cv) = &first_other;
+                let mut first = lock.lock().unwrap();
+                if i == 0 {
+                    first = cv
+                        .wait_timeout_while(first, Duration::from_secs(10), |f| f.is_none())
+                        .unwrap()
+                        .0;
+                } else if first.is_none() {
+                    *first = Some(i);
+                    cv.notify_all();
+                }
+                drop(first);
+                2 * i
+            })
+        });
+        assert_eq!(*first_other.0.lock().unwrap(), Some(1));
+        assert_eq!(out, items.iter().map(|i| 2 * i).collect::<Vec<_>>());
+    }
 }
