@@ -950,23 +950,28 @@ fn figures_of_a_small_sweep_writes_every_png_and_csv() {
         .fold((f64::INFINITY, f64::NEG_INFINITY), |a, &r| {
             (a.0.min(r), a.1.max(r))
         });
+    // regimes.json holds one set per series, both methods' here.
     let regimes: Value =
         serde_json::from_str(&std::fs::read_to_string(figs.join("regimes.json")).unwrap()).unwrap();
-    for k in [
-        "chaining_to_branching",
-        "branching_to_piling",
-        "z_reaches_4",
-    ] {
-        match &regimes[k] {
-            Value::Null => {}
-            Value::Number(n) => {
-                let x = n.as_f64().unwrap();
-                assert!(
-                    lo < x && x < hi,
-                    "{k} = {x} outside the data's ρ [{lo}, {hi}]"
-                );
+    let series = regimes.as_object().expect("regimes.json is an object");
+    assert_eq!(series.keys().collect::<Vec<_>>(), ["ca", "cd"], "{regimes}");
+    for (name, set) in series {
+        for k in [
+            "chaining_to_branching",
+            "branching_to_piling",
+            "z_reaches_4",
+        ] {
+            match &set[k] {
+                Value::Null => {}
+                Value::Number(n) => {
+                    let x = n.as_f64().unwrap();
+                    assert!(
+                        lo < x && x < hi,
+                        "{name}: {k} = {x} outside the data's ρ [{lo}, {hi}]"
+                    );
+                }
+                v => panic!("{name}: {k} = {v} is neither null nor a number"),
             }
-            v => panic!("{k} = {v} is neither null nor a number"),
         }
     }
     // A missing results file is one line and no output.
@@ -990,37 +995,26 @@ fn figures_of_a_small_sweep_writes_every_png_and_csv() {
     assert!(!d.join("x").exists());
 }
 
-#[test]
-fn regimes_are_read_off_where_the_largest_p_q_and_z_cross() {
-    // A results file made by hand, four angles of known ρ, z and P_q: the
-    // largest P_q is at q = 2, 3, 4, 4 and z crosses 4 between the last two,
-    // so the boundaries are the midpoints 0.575, 0.7 and 0.8 (each could come
-    // out null, misplaced or swapped).
-    let d = dir("regimes");
-    let p = d.join("res.jsonl");
-    let groups = [
-        (0.0, 0.85, 4.2, 4),
-        (30.0, 0.75, 3.9, 4),
-        (60.0, 0.65, 3.5, 3),
-        (90.0, 0.5, 3.0, 2),
-    ];
+/// A results file made by hand: CA groups `(θc, ρ, z, largest q, seeds)`.
+fn regime_results(path: &Path, groups: &[(f64, f64, f64, usize, usize)]) {
     let mut text = String::new();
-    for (i, (t, rho, z, q)) in groups.into_iter().enumerate() {
-        for seed in 0..2 {
+    let mut i = 0;
+    for &(t, rho, z, q, seeds) in groups {
+        for seed in 0..seeds {
             let mut p_q = vec![0.05; 7];
             p_q[q] = 0.7;
             let v = serde_json::json!({
-                "key": format!("{:032x}", 2 * i + seed),
+                "key": format!("{i:032x}"),
                 "granrec_version": "test",
                 "scene": {},
-                "index": 2 * i + seed,
+                "index": i,
                 "method": "ca",
                 "particles": 100,
                 "width_d": 10.0,
                 "substrate": "row",
                 "theta_c_deg": t,
                 "seed": seed,
-                // ±0.001 around the mean over the two seeds.
+                // ±0.001 around the mean over two seeds.
                 "rho": rho + if seed == 0 { 0.001 } else { -0.001 },
                 "z": z,
                 "anisotropy": 0.3,
@@ -1029,19 +1023,43 @@ fn regimes_are_read_off_where_the_largest_p_q_and_z_cross() {
                 "p_theta": vec![0.5; 36],
             });
             text += &(v.to_string() + "\n");
+            i += 1;
         }
     }
-    std::fs::write(&p, text).unwrap();
-    let figs = d.join("figs");
-    let (ok, err) = granrec(&[
-        "figures",
-        p.to_str().unwrap(),
-        "--out",
-        figs.to_str().unwrap(),
-    ]);
-    assert!(ok, "{err}");
-    let r: Value =
-        serde_json::from_str(&std::fs::read_to_string(figs.join("regimes.json")).unwrap()).unwrap();
+    std::fs::write(path, text).unwrap();
+}
+
+#[test]
+fn regimes_are_read_off_where_the_largest_p_q_and_z_cross() {
+    // Four angles 2° apart of known ρ, z and P_q: the largest P_q is at
+    // q = 2, 3, 4, 4 and z crosses 4 between the last two, so the
+    // boundaries are the midpoints 0.575, 0.7 and 0.8 (each could come out
+    // null, misplaced or swapped).
+    let d = dir("regimes");
+    let p = d.join("res.jsonl");
+    let mut groups = vec![
+        (10.0, 0.85, 4.2, 4, 2),
+        (12.0, 0.75, 3.9, 4, 2),
+        (14.0, 0.65, 3.5, 3, 2),
+        (16.0, 0.5, 3.0, 2, 2),
+    ];
+    let read = |groups: &[(f64, f64, f64, usize, usize)], name: &str| {
+        regime_results(&p, groups);
+        let figs = d.join(name);
+        let (ok, err) = granrec(&[
+            "figures",
+            p.to_str().unwrap(),
+            "--out",
+            figs.to_str().unwrap(),
+        ]);
+        assert!(ok, "{err}");
+        let r: Value =
+            serde_json::from_str(&std::fs::read_to_string(figs.join("regimes.json")).unwrap())
+                .unwrap();
+        let md = std::fs::read_to_string(figs.join("comparison.md")).unwrap();
+        (r, md)
+    };
+    let (r, _) = read(&groups, "full");
     for (k, want) in [
         ("chaining_to_branching", 0.575),
         ("branching_to_piling", 0.7),
@@ -1052,6 +1070,42 @@ fn regimes_are_read_off_where_the_largest_p_q_and_z_cross() {
             .as_f64()
             .unwrap_or_else(|| panic!("{k} = {}", r["ca"][k]));
         assert!((got - want).abs() < 1e-12, "{k} = {got}, want {want}");
+    }
+    // Without the 12° group, or with a single run there (no standard
+    // error: no group), the last two crossings lie between 14° and 10°
+    // with no runs between: they are absent from regimes.json, not placed
+    // at a midpoint 0.2 wide, and comparison.md names the bracket and
+    // waits. The first crossing is untouched.
+    let line = |md: &str, what: &str| -> String {
+        md.lines()
+            .find(|l| l.contains(what))
+            .unwrap_or_else(|| panic!("no row {what}: {md}"))
+            .to_string()
+    };
+    let hole: Vec<_> = groups.iter().copied().filter(|g| g.0 != 12.0).collect();
+    groups[1].4 = 1;
+    for (gs, name) in [(hole, "hole"), (groups, "single")] {
+        let (r, md) = read(&gs, name);
+        assert_eq!(
+            r["ca"]["chaining_to_branching"].as_f64(),
+            Some(0.575),
+            "{name}: {r}"
+        );
+        assert!(r["ca"]["branching_to_piling"].is_null(), "{name}: {r}");
+        assert!(r["ca"]["z_reaches_4"].is_null(), "{name}: {r}");
+        let row = line(&md, "CA: largest P_q passes from P3 to P4");
+        assert!(
+            row.contains("between ρ = 0.650 (14°) and 0.850 (10°), not located")
+                && row.ends_with("| no data yet |"),
+            "{name}: {row}"
+        );
+        let row = line(&md, "CA: z reaches 4");
+        assert!(
+            row.contains("not located") && row.ends_with("| no data yet |"),
+            "{name}: {row}"
+        );
+        let row = line(&md, "CA: largest P_q passes from P2 to P3");
+        assert!(row.contains("ρ = 0.575"), "{name}: {row}");
     }
 }
 

@@ -105,27 +105,6 @@ fn coverage(s: &[&Group]) -> String {
     }
 }
 
-/// The widest step between angle groups that a claim accepts: the paper's
-/// CD grid is 2.25°, CA's 1°. Wider brackets are not interpolated across
-/// and do not count as covering a range.
-const GRID: f64 = 2.5;
-
-/// Whether a series covers `[lo, hi]`: groups within `gap` of both ends
-/// and no step between its groups inside the range wider than `gap`.
-fn covers(s: &[&Group], lo: f64, hi: f64, gap: f64) -> bool {
-    let inside: Vec<f64> = s
-        .iter()
-        .map(|g| g.theta_c)
-        .filter(|&t| t >= lo && t <= hi)
-        .collect();
-    match (inside.first(), inside.last()) {
-        (Some(&a), Some(&b)) => {
-            a <= lo + gap && b >= hi - gap && inside.windows(2).all(|w| w[1] - w[0] <= gap)
-        }
-        _ => false,
-    }
-}
-
 fn diff(a: Stat, b: Stat) -> Stat {
     Stat {
         mean: a.mean - b.mean,
@@ -261,10 +240,6 @@ fn largest_q(p: &[Stat; 7]) -> usize {
         .max_by(|&a, &b| p[a].mean.total_cmp(&p[b].mean))
         .unwrap_or(0)
 }
-
-/// The fewest runs a group needs to enter a claim: one run has no standard
-/// error (its sem reads 0), and would be judged as if exact.
-const MIN_RUNS: usize = 2;
 
 /// Every claim, in the paper's order, from the groups of at least
 /// [`MIN_RUNS`] runs.
@@ -775,7 +750,7 @@ fn rows(gs: &[Group]) -> Vec<Row> {
     for name in ["ca", "cd"] {
         let s = series(gs, name);
         let own: Vec<Group> = s.iter().map(|g| (*g).clone()).collect();
-        let r = regimes(&own);
+        let r = crossings(&own);
         for (what, at, paper) in [
             (
                 "largest P_q passes from P2 to P3",
@@ -790,9 +765,18 @@ fn rows(gs: &[Group]) -> Vec<Row> {
             ("z reaches 4", r.z_reaches_4, 0.8),
         ] {
             let (g, v) = match at {
-                Some(x) => (
-                    format!("ρ = {x:.3}"),
-                    Verdict::of((x - paper).abs() <= 0.05),
+                Some(c) if c.located => (
+                    format!("ρ = {:.3}", c.rho()),
+                    Verdict::of((c.rho() - paper).abs() <= 0.05),
+                ),
+                // A hole in the sweep between the two groups: the crossing
+                // lies between their ρ, not necessarily at the midpoint.
+                Some(c) => (
+                    format!(
+                        "between ρ = {:.3} ({}°) and {:.3} ({}°), not located: no runs between",
+                        c.below.1, c.below.0, c.above.1, c.above.0
+                    ),
+                    Verdict::NoData,
                 ),
                 None if covers(&s, 0.0, 90.0, GRID) => ("not crossed".into(), Verdict::Differs),
                 None => no("crossing"),
@@ -949,7 +933,9 @@ pub(super) fn markdown(gs: &[Group], inputs: &[String]) -> String {
          angle groups wider than 2.5°, nor does such a step count as covering a range. A claim \
          over a range of θc waits (\"no data yet\") until the method's runs cover that range. An \
          angle group of a single run has no standard error and enters no claim until it has a \
-         second. Why granrec differs where it does: docs/physics.md, \"granrec against the \
+         second. A regime boundary is the midpoint in ρ of the two groups, adjacent along ρ, \
+         on either side of it, and is placed only where the method has every angle between \
+         them. Why granrec differs where it does: docs/physics.md, \"granrec against the \
          paper\".\n\n",
     );
     let rows = rows(gs);

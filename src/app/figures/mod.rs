@@ -7,7 +7,9 @@
 //! one point per group at its mean ρ. The packing regimes are read off
 //! each series' data (its groups sorted by ρ): the boundaries are where the
 //! largest connectivity `P_q` changes from q = 2 to 3 and from 3 to 4
-//! (paper §IV: 0.6 and 0.7), and where z reaches 4 (paper: ρ ≈ 0.8).
+//! (paper §IV: 0.6 and 0.7), and where z reaches 4 (paper: ρ ≈ 0.8), each
+//! placed only where the series has every angle group between the two
+//! groups that bracket it ([`Crossing`]).
 
 pub use crate::analysis::stats::Stat;
 mod comparison;
@@ -244,7 +246,36 @@ pub fn connectivity_at(groups: &[Group], name: &str, rho: f64) -> Option<Connect
     })
 }
 
-/// Regime boundaries found from the data.
+/// The widest step between angle groups that a claim or a regime boundary
+/// accepts: the paper's CD grid is 2.25°, CA's 1°. Wider brackets are not
+/// interpolated across and do not count as covering a range.
+pub(crate) const GRID: f64 = 2.5;
+
+/// The fewest runs a group needs to enter a claim or place a regime
+/// boundary: one run has no standard error (its sem reads 0), and would be
+/// judged as if exact.
+pub(crate) const MIN_RUNS: usize = 2;
+
+/// Whether a series covers `[lo, hi]`: groups within `gap` of both ends
+/// and no step between its groups inside the range wider than `gap`.
+pub(crate) fn covers(s: &[&Group], lo: f64, hi: f64, gap: f64) -> bool {
+    let mut inside: Vec<f64> = s
+        .iter()
+        .map(|g| g.theta_c)
+        .filter(|&t| t >= lo && t <= hi)
+        .collect();
+    inside.sort_by(f64::total_cmp);
+    match (inside.first(), inside.last()) {
+        (Some(&a), Some(&b)) => {
+            a <= lo + gap && b >= hi - gap && inside.windows(2).all(|w| w[1] - w[0] <= gap)
+        }
+        _ => false,
+    }
+}
+
+/// Regime boundaries found from the data: the ρ of each [`Crossing`] that
+/// is located, `None` where no curve crosses or where the data cannot place
+/// the crossing.
 #[derive(Clone, Debug, Default, serde::Serialize)]
 pub struct Regimes {
     /// ρ where the largest P_q passes from q = 2 to q = 3 (chaining → branching).
@@ -255,26 +286,76 @@ pub struct Regimes {
     pub z_reaches_4: Option<f64>,
 }
 
+/// Where a series crosses a regime boundary: the last group (along ρ) of
+/// one regime and the first of the next, as (θc, mean ρ).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Crossing {
+    pub below: (f64, f64),
+    pub above: (f64, f64),
+    /// Whether the series has every angle group between the two (no step
+    /// wider than [`GRID`] in θc between them): only then is the midpoint a
+    /// measurement. Across a hole in the sweep the crossing is known to lie
+    /// between the two ρ, not where.
+    pub located: bool,
+}
+
+impl Crossing {
+    /// The boundary: the midpoint of the two groups' ρ.
+    pub fn rho(&self) -> f64 {
+        0.5 * (self.below.1 + self.above.1)
+    }
+}
+
+/// The three crossings of one series, in the order of [`Regimes`].
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Crossings {
+    pub chaining_to_branching: Option<Crossing>,
+    pub branching_to_piling: Option<Crossing>,
+    pub z_reaches_4: Option<Crossing>,
+}
+
 fn argmax_q(g: &Group) -> usize {
     (0..7)
         .max_by(|&a, &b| g.p_q[a].mean.total_cmp(&g.p_q[b].mean))
         .unwrap_or(0)
 }
 
-/// Reads the regime boundaries off the groups (midpoints between the last
-/// group of one regime and the first of the next, along ρ).
-pub fn regimes(groups: &[Group]) -> Regimes {
-    let mut g: Vec<&Group> = groups.iter().filter(|g| g.rho.mean.is_finite()).collect();
+/// Reads the crossings off one series' groups (those of at least
+/// [`MIN_RUNS`] runs) sorted along ρ: the first pair of neighbours whose
+/// first is before a boundary and whose second is past it.
+pub fn crossings(groups: &[Group]) -> Crossings {
+    let mut g: Vec<&Group> = groups
+        .iter()
+        .filter(|g| g.rho.mean.is_finite() && g.z.n >= MIN_RUNS)
+        .collect();
     g.sort_by(|a, b| a.rho.mean.total_cmp(&b.rho.mean));
-    let cross = |pred: &dyn Fn(&Group) -> bool| -> Option<f64> {
-        g.windows(2)
-            .find(|w| !pred(w[0]) && pred(w[1]))
-            .map(|w| 0.5 * (w[0].rho.mean + w[1].rho.mean))
+    let cross = |pred: &dyn Fn(&Group) -> bool| -> Option<Crossing> {
+        let w = g.windows(2).find(|w| !pred(w[0]) && pred(w[1]))?;
+        let (lo, hi) = (
+            w[0].theta_c.min(w[1].theta_c),
+            w[0].theta_c.max(w[1].theta_c),
+        );
+        Some(Crossing {
+            below: (w[0].theta_c, w[0].rho.mean),
+            above: (w[1].theta_c, w[1].rho.mean),
+            located: covers(&g, lo, hi, GRID),
+        })
     };
-    Regimes {
+    Crossings {
         chaining_to_branching: cross(&|x| argmax_q(x) >= 3),
         branching_to_piling: cross(&|x| argmax_q(x) >= 4),
         z_reaches_4: cross(&|x| x.z.mean >= 4.0),
+    }
+}
+
+/// The regime boundaries of one series: its located [`crossings`].
+pub fn regimes(groups: &[Group]) -> Regimes {
+    let c = crossings(groups);
+    let at = |x: Option<Crossing>| x.filter(|x| x.located).map(|x| x.rho());
+    Regimes {
+        chaining_to_branching: at(c.chaining_to_branching),
+        branching_to_piling: at(c.branching_to_piling),
+        z_reaches_4: at(c.z_reaches_4),
     }
 }
 
