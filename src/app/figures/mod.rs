@@ -249,12 +249,12 @@ pub fn connectivity_at(groups: &[Group], name: &str, rho: f64) -> Option<Connect
 /// The widest step between angle groups that a claim or a regime boundary
 /// accepts: the paper's CD grid is 2.25°, CA's 1°. Wider brackets are not
 /// interpolated across and do not count as covering a range.
-pub(crate) const GRID: f64 = 2.5;
+pub const GRID: f64 = 2.5;
 
 /// The fewest runs a group needs to enter a claim or place a regime
 /// boundary: one run has no standard error (its sem reads 0), and would be
 /// judged as if exact.
-pub(crate) const MIN_RUNS: usize = 2;
+pub const MIN_RUNS: usize = 2;
 
 /// Whether a series covers `[lo, hi]`: groups within `gap` of both ends
 /// and no step between its groups inside the range wider than `gap`.
