@@ -33,7 +33,7 @@ const HASHES: [(&str, &str); 3] = [
     // 48 bodies, 783 CD steps.
     (
         "cd-newton",
-        "c6a9a36931ef6cfe77f1fbae39bee437de18645dec740eba49f63549aaa86227",
+        "79a00a210839530c90df28a438df5b7ca770d217201ed68c8bb4470e30446630",
     ),
 ];
 

@@ -134,10 +134,14 @@ pub(super) struct Newton {
     q: Vec<[f64; 3]>,
     qf: Vec<[f64; 3]>,
     x: Vec<f64>,
-    /// Woodbury: per bound row `(its row, its normal row, c)`, the columns
-    /// `S⁻¹ u_j`, and the LU of the small capacitance matrix.
+    /// Woodbury: per bound row `(its row, its normal row, c)`, its columns
+    /// in the factor's space (`S = Pᵀ L Lᵀ P`): `L⁻¹ P u_j` and
+    /// `L⁻¹ P e_{n_j}` (sparse), and the LU of the small capacitance matrix.
     bound: Vec<(usize, usize, f64)>,
-    z: Vec<f64>,
+    ut: Vec<super::block_llt::SparseVec>,
+    vt: Vec<super::block_llt::SparseVec>,
+    /// Scratch of `prepare_woodbury` (zero between uses).
+    wb_dense: Vec<f64>,
     cap: Option<faer::linalg::solvers::PartialPivLu<f64>>,
     /// The statuses the factor (and its Woodbury columns) were made for,
     /// and whether there is one for the current symbolic analysis.

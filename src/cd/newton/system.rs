@@ -145,7 +145,7 @@ impl Newton {
                 }
             }
         }
-        self.llt.analyse(nc, &mut pairs)?;
+        self.llt.analyse_simplicial(nc, &mut pairs)?;
         self.has_factor = false;
         self.keys.clone_from(&self.cur_keys);
         self.same_keys = true;
@@ -247,32 +247,40 @@ impl Newton {
         self.llt.solve_columns(z, k);
     }
 
-    /// `P⁻¹` (the factor, then its bound rows' Woodbury correction) on the
-    /// `k` columns of `z`, column-major, in the factor's row order.
+    /// `A0⁻¹` (the factor and its bound rows' Woodbury correction) on the
+    /// `k` columns of `z`, column-major, in the factor's row order. With
+    /// `S = Pᵀ L Lᵀ P` and the bound rows `A0 = S + U Vᵀ`, in `L`'s space
+    /// (`Ũ = L⁻¹ P U`, `Ṽ = L⁻¹ P V`, `C = I + Ṽᵀ Ũ`):
+    /// `A0⁻¹ b = Pᵀ L⁻ᵀ (y − Ũ C⁻¹ Ṽᵀ y)`, `y = L⁻¹ P b`. The correction
+    /// touches the nonzeros of `Ũ` and `Ṽ` only, between the two
+    /// triangular solves that `S⁻¹` makes anyway.
     pub(super) fn precondition_factor_columns(&mut self, z: &mut [f64], k: usize) {
+        let Some(cap) = &self.cap else {
+            self.solve_s_columns(z, k);
+            return;
+        };
         let n = z.len() / k.max(1);
-        self.solve_s_columns(z, k);
-        if let Some(cap) = &self.cap {
-            let nb = self.bound.len();
-            let rhs = faer::Mat::<f64>::from_fn(nb, k, |a, c| z[c * n + self.bound[a].1]);
-            let alpha = faer::linalg::solvers::Solve::solve(cap, &rhs);
-            for c in 0..k {
-                let col = &mut z[c * n..(c + 1) * n];
-                for j in 0..nb {
-                    let aj = alpha[(j, c)];
-                    if aj != 0.0 {
-                        for (xi, zi) in col.iter_mut().zip(&self.z[j * n..(j + 1) * n]) {
-                            *xi -= zi * aj;
-                        }
-                    }
+        self.llt.forward_columns(z, k);
+        let nb = self.bound.len();
+        let rhs = faer::Mat::<f64>::from_fn(nb, k, |a, c| self.vt[a].dot(&z[c * n..(c + 1) * n]));
+        let alpha = faer::linalg::solvers::Solve::solve(cap, &rhs);
+        for c in 0..k {
+            let col = &mut z[c * n..(c + 1) * n];
+            for (j, ut) in self.ut.iter().enumerate() {
+                let aj = alpha[(j, c)];
+                if aj != 0.0 {
+                    ut.sub_scaled(aj, col);
                 }
             }
         }
+        self.llt.backward_columns(z, k);
     }
 
-    /// Woodbury columns of the bound rows: `u_j = c_j W e_b` on the `Eq`
-    /// rows, `Z = S⁻¹ U`, and the LU of `I + Vᵀ Z` (`V` picks each bound
-    /// row's normal row). Returns the number of bound rows.
+    /// Woodbury columns of the bound rows, in the factor's space:
+    /// `u_j = c_j W e_b` on the `Eq` rows and `v_j = e_{n_j}` (`n_j` the
+    /// bound row's normal row), `L⁻¹ P u_j` and `L⁻¹ P v_j` by sparse
+    /// forward solves, and the LU of `C = I + Ṽᵀ Ũ`. Returns the number of
+    /// bound rows.
     pub(super) fn prepare_woodbury(&mut self, gdt: f64) -> usize {
         self.bound.clear();
         for (k, rows) in self.rows.iter().enumerate() {
@@ -287,14 +295,15 @@ impl Newton {
         if nb == 0 {
             return 0;
         }
-        let n = 3 * self.jac.len();
-        let mut z = std::mem::take(&mut self.z);
-        z.clear();
-        z.resize(nb * n, 0.0);
+        let mut ut = std::mem::take(&mut self.ut);
+        let mut vt = std::mem::take(&mut self.vt);
+        ut.resize_with(nb, Default::default);
+        vt.resize_with(nb, Default::default);
+        let mut u: Vec<(usize, f64)> = Vec::new();
         for j in 0..nb {
-            let (row, _, c) = self.bound[j];
+            let (row, normal, c) = self.bound[j];
             let (k, q) = (row / 3, row % 3);
-            let col = &mut z[j * n..(j + 1) * n];
+            u.clear();
             for (i, jk) in &self.jac[k] {
                 if *i == NONE {
                     continue;
@@ -308,21 +317,35 @@ impl Newton {
                     let du = gather(&jl, dq);
                     for p in 0..3 {
                         if self.rows[l][p] == Row::Eq {
-                            col[3 * l + p] += c * du[p] / gdt;
+                            u.push((3 * l + p, c * du[p] / gdt));
                         }
                     }
                 }
             }
+            self.llt.forward_sparse(&u, &mut ut[j]);
+            self.llt.forward_sparse(&[(normal, 1.0)], &mut vt[j]);
         }
-        // All columns in one multi-right-hand-side solve: one pass over the
-        // factor instead of one per bound row.
-        self.solve_s_columns(&mut z, nb);
-        let cap = faer::Mat::<f64>::from_fn(nb, nb, |a, b| {
-            let na = self.bound[a].1;
-            (if a == b { 1.0 } else { 0.0 }) + z[b * n + na]
-        });
+        // `Ṽᵀ Ũ` by scattering each `Ũ` column once.
+        let n = 3 * self.jac.len();
+        let mut dense = std::mem::take(&mut self.wb_dense);
+        dense.clear();
+        dense.resize(n, 0.0);
+        let mut cap = faer::Mat::<f64>::identity(nb, nb);
+        for b in 0..nb {
+            for (&i, &v) in ut[b].idx.iter().zip(&ut[b].val) {
+                dense[i] = v;
+            }
+            for a in 0..nb {
+                cap[(a, b)] += vt[a].dot(&dense);
+            }
+            for &i in &ut[b].idx {
+                dense[i] = 0.0;
+            }
+        }
+        self.wb_dense = dense;
         self.cap = Some(cap.partial_piv_lu());
-        self.z = z;
+        self.ut = ut;
+        self.vt = vt;
         nb
     }
 

@@ -208,3 +208,66 @@ fn an_unchanged_system_reuses_the_factor_and_a_changed_one_past_the_cap_refactor
     let bn = b.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     assert!(residual(&mut nw, &z, &b) <= 1e-9 * bn);
 }
+
+/// A factor made with rows at their bound (the Woodbury correction in the
+/// factor's space, `system.rs`) solves the system those rows make: its
+/// solution is the dense LU's of the operator itself (`Newton::apply` on
+/// unit vectors), on one column and on several at once.
+#[test]
+fn a_factor_with_bound_rows_solves_the_bound_system() {
+    let (_solver, mut nw) = pile();
+    let eq: Vec<usize> = (0..nw.rows.len())
+        .filter(|&k| nw.rows[k][2] == Row::Eq && nw.rows[k][1] == Row::Eq)
+        .collect();
+    assert!(eq.len() > 12);
+    for (i, &k) in eq.iter().step_by(3).enumerate() {
+        let c = if i % 2 == 0 { 0.8 } else { -0.6 };
+        nw.rows[k][2 - i % 2] = Row::Bound(c);
+    }
+    let n = 3 * nw.jac.len();
+    let mut dense = faer::Mat::<f64>::zeros(n, n);
+    let mut col = vec![0.0; n];
+    for c in 0..n {
+        let mut e = vec![0.0; n];
+        e[c] = 1.0;
+        nw.apply(&e, &mut col);
+        for r in 0..n {
+            dense[(r, c)] = col[r];
+        }
+    }
+    let lu = dense.partial_piv_lu();
+    let sp = SolveParams {
+        dirty_max: 1000,
+        tol: 1e-13,
+    };
+    let mut rep = NewtonReport::default();
+    let b = consistent(&mut nw, 7);
+    let bn = b.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let mut x = b.clone();
+    nw.solve(&mut x, &sp, &mut rep).unwrap();
+    assert_eq!(rep.factorizations, 1);
+    assert!(nw.bound.len() >= 4, "{} bound rows", nw.bound.len());
+    let r = residual(&mut nw, &x, &b);
+    assert!(r <= 1e-9 * bn, "residual {r} of |b| {bn}");
+    let want = faer::linalg::solvers::Solve::solve(&lu, faer::Mat::from_fn(n, 1, |i, _| b[i]));
+    let xn = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let diff = (0..n)
+        .map(|i| (x[i] - want[(i, 0)]).abs())
+        .fold(0.0, f64::max);
+    assert!(
+        diff <= 1e-6 * xn,
+        "differs from the dense LU by {diff} (|x| {xn})"
+    );
+    // Three columns at once, each as it is alone.
+    let cols: Vec<Vec<f64>> = (8..11).map(|s| consistent(&mut nw, s)).collect();
+    let mut z: Vec<f64> = cols.concat();
+    nw.precondition_factor_columns(&mut z, 3);
+    for (c, b) in cols.iter().enumerate() {
+        let mut one = b.clone();
+        nw.precondition_factor(&mut one);
+        let d = (0..n)
+            .map(|i| (z[c * n + i] - one[i]).abs())
+            .fold(0.0, f64::max);
+        assert!(d <= 1e-12 * xn.max(1.0), "column {c} differs by {d}");
+    }
+}
