@@ -271,3 +271,62 @@ fn a_factor_with_bound_rows_solves_the_bound_system() {
         assert!(d <= 1e-12 * xn.max(1.0), "column {c} differs by {d}");
     }
 }
+
+/// As `the_corrected_factor_solves_what_a_new_factor_solves`, from a factor
+/// made with rows at their bound (whose Woodbury correction the low-rank
+/// columns pass through): one of them released, another row put at its
+/// bound, an equation opened and a contact moved.
+#[test]
+fn a_corrected_factor_with_bound_rows_solves_what_a_new_factor_solves() {
+    let (_solver, mut nw) = pile();
+    let n = 3 * nw.jac.len();
+    let sp = SolveParams {
+        dirty_max: 1000,
+        tol: 1e-13,
+    };
+    let eq: Vec<usize> = (0..nw.rows.len())
+        .filter(|&k| nw.rows[k][2] == Row::Eq && nw.rows[k][1] == Row::Eq)
+        .collect();
+    assert!(eq.len() > 12);
+    nw.rows[eq[1]][2] = Row::Bound(0.8);
+    nw.rows[eq[4]][1] = Row::Bound(-0.5);
+    nw.rows[eq[7]][2] = Row::Bound(-0.8);
+    let mut rep = NewtonReport::default();
+    let mut x = consistent(&mut nw, 11);
+    nw.solve(&mut x, &sp, &mut rep).unwrap();
+    assert_eq!((rep.factorizations, nw.bound.len()), (1, 3));
+    nw.rows[eq[1]][2] = Row::Eq;
+    nw.rows[eq[9]][2] = Row::Bound(0.8);
+    nw.rows[eq[11]] = [Row::Off; 3];
+    for side in &mut nw.jac[eq[4]] {
+        side.1[0][0] *= 1.01;
+        side.1[0][1] *= 0.99;
+    }
+    nw.lr_map();
+    assert!(nw.lr_mark(sp.dirty_max));
+    assert!(nw.lr.dirty.len() >= 6, "{} dirty rows", nw.lr.dirty.len());
+    let b = consistent(&mut nw, 12);
+    let bn = b.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let mut corrected = b.clone();
+    nw.lr_solve(&mut corrected).unwrap();
+    let r = residual(&mut nw, &corrected, &b);
+    assert!(r <= 1e-5 * bn, "unrefined residual {r}");
+    // Refinement contracts: measured 1.4e-7, 3.1e-8, 5.3e-10, 2.9e-11 of
+    // |b| after 0 to 3 corrections (the solver asks 1e-12 of |b| or its
+    // linear tolerance, and factorizes anew where refinement stops short).
+    let mut refined = b.clone();
+    assert!(nw.lr_refined(&mut refined, 1e-9 * bn).unwrap());
+    assert!(residual(&mut nw, &refined, &b) <= 1e-9 * bn);
+    // A new factor of the changed system solves it as well. (The two
+    // solutions are not compared: with rows at the bound the system has
+    // directions where `A` is of order `ε`, along which a residual of
+    // 1e-9 of |b| leaves the solution free by 1e-9 / ε of it; measured, they
+    // differ by 3e-2 of |x|.)
+    nw.has_factor = false;
+    let mut direct = b.clone();
+    nw.solve(&mut direct, &sp, &mut rep).unwrap();
+    assert_eq!(rep.factorizations, 2);
+    assert_eq!(direct.len(), n);
+    let r = residual(&mut nw, &direct, &b);
+    assert!(r <= 1e-9 * bn, "new factor: residual {r}");
+}
