@@ -91,6 +91,10 @@ def main():
         finally:
             sh("git", "worktree", "remove", "--force", wt, cwd=repo)
     bins = {"base": os.path.join(tmp, "base-bin"), "new": os.path.join(tmp, "new-bin")}
+    same = open(bins["base"], "rb").read() == open(bins["new"], "rb").read()
+    if same and base_rev != head:
+        # Cargo leaves target/release/granrec alone when nothing recompiles.
+        sys.exit("ab: the two builds are the same file; nothing was compiled for one of them")
     thetas = [float(t) for t in a.theta_c.split(",")]
     jobs = []
     for i, (theta, seed) in enumerate((t, s) for t in thetas for s in range(1, a.seeds + 1)):

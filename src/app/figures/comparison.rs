@@ -921,7 +921,7 @@ pub(super) fn markdown(gs: &[Group], inputs: &[String]) -> String {
             duration(wall)
         ));
     }
-    s.push_str(
+    s.push_str(&format!(
         "\nEach granrec value is the mean over seeds ± its standard error. A value at a θc or ρ \
          between two angle groups is interpolated linearly between the two adjacent groups that \
          bracket it. A value **agrees** when |granrec − paper| ≤ tol + 2 standard errors, where \
@@ -930,14 +930,14 @@ pub(super) fn markdown(gs: &[Group], inputs: &[String]) -> String {
          when none does and at least half have the claimed sign beyond two (otherwise: not \
          resolved). Standard errors of two groups are combined as independent, which is \
          conservative where they share seeds. No value is interpolated across a step between \
-         angle groups wider than 2.5°, nor does such a step count as covering a range. A claim \
+         angle groups wider than {GRID}°, nor does such a step count as covering a range. A claim \
          over a range of θc waits (\"no data yet\") until the method's runs cover that range. An \
          angle group of a single run has no standard error and enters no claim until it has a \
          second. A regime boundary is the midpoint in ρ of the two groups, adjacent along ρ, \
          on either side of it, and is placed only where the method has every angle between \
          them. Why granrec differs where it does: docs/physics.md, \"granrec against the \
-         paper\".\n\n",
-    );
+         paper\".\n\n"
+    ));
     let rows = rows(gs);
     let count = |v: Verdict| rows.iter().filter(|r| r.verdict == v).count();
     s.push_str(&format!(
