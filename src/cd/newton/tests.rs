@@ -72,6 +72,37 @@ fn residual(nw: &mut Newton, x: &[f64], b: &[f64]) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// Moves contact `k` (its normal turned), marks the rows where the system
+/// now differs from the factor's (at least 6), and solves a consistent
+/// right-hand side (`seed`) by the corrected factor: unrefined to 1e-5 of
+/// |b|, refined to `refine_to` of it. Returns `b` and the refined solution.
+fn moved_and_corrected(
+    nw: &mut Newton,
+    sp: &SolveParams,
+    k: usize,
+    seed: u64,
+    refine_to: f64,
+) -> (Vec<f64>, Vec<f64>) {
+    for side in &mut nw.jac[k] {
+        side.1[0][0] *= 1.01;
+        side.1[0][1] *= 0.99;
+    }
+    nw.lr_map();
+    assert!(nw.lr_mark(sp.dirty_max));
+    assert!(nw.lr.dirty.len() >= 6, "{} dirty rows", nw.lr.dirty.len());
+    let b = consistent(nw, seed);
+    let bn = b.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let mut corrected = b.clone();
+    nw.lr_solve(&mut corrected).unwrap();
+    let r = residual(nw, &corrected, &b);
+    assert!(r <= 1e-5 * bn, "unrefined residual {r}");
+    let mut refined = b.clone();
+    assert!(nw.lr_refined(&mut refined, refine_to * bn).unwrap());
+    let r = residual(nw, &refined, &b);
+    assert!(r <= refine_to * bn, "refined residual {r}");
+    (b, refined)
+}
+
 /// After status changes of every kind and a moved contact, the factor
 /// of the first system corrected by the low-rank update solves the new
 /// system as a factorization of it does.
@@ -97,28 +128,11 @@ fn the_corrected_factor_solves_what_a_new_factor_solves() {
     nw.rows[eq[2]][2] = Row::Bound(0.8);
     nw.rows[eq[5]][1] = Row::Off;
     nw.rows[eq[8]] = [Row::Off; 3];
-    let k = eq[10];
-    for side in &mut nw.jac[k] {
-        side.1[0][0] *= 1.01;
-        side.1[0][1] *= 0.99;
-    }
-    nw.lr_map();
-    assert!(nw.lr_mark(sp.dirty_max));
-    assert!(nw.lr.dirty.len() >= 6, "{} dirty rows", nw.lr.dirty.len());
-    let b = consistent(&mut nw, 2);
-    let bn = b.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    let mut corrected = b.clone();
-    nw.lr_solve(&mut corrected).unwrap();
     // Before refinement: the update itself is the inverse, to the
     // digits the Woodbury formula keeps around a factor of conditioning
     // 1/ε (measured 6e-7 of b for a bound row, 4e-10 for a moved
     // contact).
-    let r = residual(&mut nw, &corrected, &b);
-    assert!(r <= 1e-5 * bn, "unrefined residual {r}");
-    let mut refined = b.clone();
-    assert!(nw.lr_refined(&mut refined, 1e-12 * bn).unwrap());
-    let r = residual(&mut nw, &refined, &b);
-    assert!(r <= 1e-12 * bn, "refined residual {r}");
+    let (b, refined) = moved_and_corrected(&mut nw, &sp, eq[10], 2, 1e-12);
     // A new factorization of the changed system gives the same solution.
     let f = rep.factorizations;
     nw.has_factor = false;
@@ -298,25 +312,11 @@ fn a_corrected_factor_with_bound_rows_solves_what_a_new_factor_solves() {
     nw.rows[eq[1]][2] = Row::Eq;
     nw.rows[eq[9]][2] = Row::Bound(0.8);
     nw.rows[eq[11]] = [Row::Off; 3];
-    for side in &mut nw.jac[eq[4]] {
-        side.1[0][0] *= 1.01;
-        side.1[0][1] *= 0.99;
-    }
-    nw.lr_map();
-    assert!(nw.lr_mark(sp.dirty_max));
-    assert!(nw.lr.dirty.len() >= 6, "{} dirty rows", nw.lr.dirty.len());
-    let b = consistent(&mut nw, 12);
-    let bn = b.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    let mut corrected = b.clone();
-    nw.lr_solve(&mut corrected).unwrap();
-    let r = residual(&mut nw, &corrected, &b);
-    assert!(r <= 1e-5 * bn, "unrefined residual {r}");
     // Refinement contracts: measured 1.4e-7, 3.1e-8, 5.3e-10, 2.9e-11 of
     // |b| after 0 to 3 corrections (the solver asks 1e-12 of |b| or its
     // linear tolerance, and factorizes anew where refinement stops short).
-    let mut refined = b.clone();
-    assert!(nw.lr_refined(&mut refined, 1e-9 * bn).unwrap());
-    assert!(residual(&mut nw, &refined, &b) <= 1e-9 * bn);
+    let (b, _) = moved_and_corrected(&mut nw, &sp, eq[4], 12, 1e-9);
+    let bn = b.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     // A new factor of the changed system solves it as well. (The two
     // solutions are not compared: with rows at the bound the system has
     // directions where `A` is of order `ε`, along which a residual of
