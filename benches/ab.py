@@ -61,6 +61,9 @@ def run(binary, n, theta, seed, width, tmp):
         "fallbacks": cd.get("fallbacks"),
         "unconverged": cd.get("unconverged_steps"),
         "max_law_residual": cd.get("max_law_residual"),
+        "projection_sweeps": cd.get("projection_sweeps"),
+        "projection_capped": cd.get("projection_capped_steps"),
+        "final_max_overlap_d": cd.get("final_max_overlap_d"),
     }
 
 
@@ -125,12 +128,13 @@ def main():
         f"CD deposition (the default Newton solver), {a.particles} disks, {a.width:g} d wide,"
         f" row substrate, seeds 1–{a.seeds}; both builds in one session, runs interleaved,"
         f" {a.jobs} at a time on this machine. CPU: the run's user + system seconds."
-        " The two builds solve the same step problems to the same tolerances, but a"
-        " deposition is chaotic: a last-bit difference changes which disk lands where, so"
-        " seed by seed they are two different packings and only the medians compare.",
+        " A deposition is chaotic: a last-bit difference changes which disk lands where, so"
+        " seed by seed the two builds make two different packings and only the medians"
+        " compare. Capped: steps whose gap projection reached its sweep cap.",
         "",
-        "| θc | seed | CPU base (s) | CPU new (s) | ρ base | ρ new | factorizations base | new | Gauss–Seidel fallbacks base | new |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "| θc | seed | CPU base (s) | CPU new (s) | ρ base | ρ new | factorizations base | new"
+        " | Gauss–Seidel fallbacks base | new | capped base | new |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     by = {(r["theta_c"], r["seed"], r["side"]): r for r in rows}
     fmt = lambda x: "—" if x is None else f"{x:.4f}"
@@ -139,8 +143,10 @@ def main():
             b, n = by[(theta, seed, "base")], by[(theta, seed, "new")]
             md.append(f"| {theta:g} | {seed} | {b['cpu_s']:.2f} | {n['cpu_s']:.2f} | {fmt(b['rho'])}"
                       f" | {fmt(n['rho'])} | {b['factorizations']} | {n['factorizations']}"
-                      f" | {b['fallbacks']} | {n['fallbacks']} |")
-    md += ["", "| θc | median CPU base (s) | median CPU new (s) | base / new |", "|---|---|---|---|"]
+                      f" | {b['fallbacks']} | {n['fallbacks']}"
+                      f" | {b['projection_capped']} | {n['projection_capped']} |")
+    md += ["", "| θc | median CPU base (s) | median CPU new (s) | base / new | median ρ base | new |",
+           "|---|---|---|---|---|---|"]
     tb, tn = [], []
     for theta in thetas:
         cb = [by[(theta, s, "base")]["cpu_s"] for s in range(1, a.seeds + 1)]
@@ -148,10 +154,19 @@ def main():
         tb += cb
         tn += cn
         mb, mn = statistics.median(cb), statistics.median(cn)
-        md.append(f"| {theta:g} | {mb:.2f} | {mn:.2f} | {mb / mn:.2f}× |")
+        rb, rn = (statistics.median(by[(theta, s, side)]["rho"] for s in range(1, a.seeds + 1))
+                  for side in ("base", "new"))
+        md.append(f"| {theta:g} | {mb:.2f} | {mn:.2f} | {mb / mn:.2f}× | {rb:.4f} | {rn:.4f} |")
     md.append(f"| all | {statistics.median(tb):.2f} | {statistics.median(tn):.2f} |"
-              f" {statistics.median(tb) / statistics.median(tn):.2f}× |")
-    md.append(f"| total | {sum(tb):.1f} | {sum(tn):.1f} | {sum(tb) / sum(tn):.2f}× |")
+              f" {statistics.median(tb) / statistics.median(tn):.2f}× | | |")
+    md.append(f"| total | {sum(tb):.1f} | {sum(tn):.1f} | {sum(tb) / sum(tn):.2f}× | | |")
+    tot = lambda key, side: sum(r[key] or 0 for r in rows if r["side"] == side)
+    md += ["", "| in all runs | base | new |", "|---|---|---|"]
+    for key, label in (("fallbacks", "Gauss–Seidel fallbacks"), ("factorizations", "factorizations"),
+                       ("projection_capped", "capped steps"), ("projection_sweeps", "projection sweeps")):
+        md.append(f"| {label} | {tot(key, 'base')} | {tot(key, 'new')} |")
+    worst = lambda side: max(r["final_max_overlap_d"] or 0.0 for r in rows if r["side"] == side)
+    md.append(f"| largest final overlap (d) | {worst('base'):.2e} | {worst('new'):.2e} |")
     with open(a.out + ".md.tmp", "w") as f:
         f.write("\n".join(md) + "\n")
     os.replace(a.out + ".csv.tmp", a.out + ".csv")
