@@ -18,7 +18,68 @@ pub(crate) fn register_font() {
         plotters::style::register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular());
 }
 
-pub(super) type Series = (String, Vec<(f64, Stat)>);
+/// One point of a curve: its abscissa, the value with its standard error,
+/// and the critical angle of the group it comes from (which decides where
+/// the curve is broken, [`segments`]).
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Point {
+    pub x: f64,
+    pub y: Stat,
+    pub theta_c: f64,
+}
+
+/// A named curve, its points in drawing order.
+pub(super) type Series = (String, Vec<Point>);
+
+/// The pieces of a curve that are drawn as lines: its finite points in
+/// order, broken between two consecutive points wherever the curve's own
+/// angle groups between their two θc have a hole: a step wider than
+/// [`GRID`] and than 1.5× the curve's finest step (one angle missing from
+/// a regular grid doubles a step; a sweep every 10° is not a hole every
+/// 10°). CD's 0° to 9° while the runs between are not done is one. A line
+/// across a hole would draw values no run measured; `comparison.md` does
+/// not interpolate across one either. Along ρ, neighbours need not be
+/// neighbours in θc (ρ(θc) is noisy), so the test is on the angles between
+/// them, not on their difference.
+pub(super) fn segments(points: &[Point]) -> Vec<Vec<(f64, f64)>> {
+    // The sweep's grid is every group's angle; the holes are in the angles
+    // with a value.
+    let sorted = |valued: bool| {
+        let mut v: Vec<f64> = points
+            .iter()
+            .filter(|p| !valued || p.y.mean.is_finite())
+            .map(|p| p.theta_c)
+            .collect();
+        v.sort_by(f64::total_cmp);
+        v.dedup();
+        v
+    };
+    let (all, grid) = (sorted(false), sorted(true));
+    let finest = all
+        .windows(2)
+        .map(|w| w[1] - w[0])
+        .fold(f64::INFINITY, f64::min);
+    let wide = GRID.max(1.5 * finest);
+    let joined = |a: f64, b: f64| {
+        let (lo, hi) = (a.min(b), a.max(b));
+        let inside: Vec<f64> = grid
+            .iter()
+            .copied()
+            .filter(|&t| t >= lo && t <= hi)
+            .collect();
+        inside.windows(2).all(|w| w[1] - w[0] <= wide)
+    };
+    let mut out: Vec<Vec<(f64, f64)>> = Vec::new();
+    let mut last: Option<f64> = None;
+    for p in points.iter().filter(|p| p.y.mean.is_finite()) {
+        match (last, out.last_mut()) {
+            (Some(t), Some(seg)) if joined(t, p.theta_c) => seg.push((p.x, p.y.mean)),
+            _ => out.push(vec![(p.x, p.y.mean)]),
+        }
+        last = Some(p.theta_c);
+    }
+    out
+}
 
 /// A figure with no curve to draw: its title and why, so the file a user
 /// expects is there and says what is missing instead of inventing data.
@@ -65,7 +126,7 @@ pub(super) fn chart(
 ) -> Result<()> {
     let pts: Vec<(f64, f64)> = series
         .iter()
-        .flat_map(|(_, s)| s.iter().map(|(x, y)| (*x, y.mean)))
+        .flat_map(|(_, s)| s.iter().map(|p| (p.x, p.y.mean)))
         .filter(|p| p.1.is_finite())
         .collect();
     if pts.is_empty() {
@@ -141,37 +202,39 @@ pub(super) fn chart(
     }
     for (k, (name, s)) in series.iter().enumerate() {
         let col = COLORS[k % COLORS.len()];
-        let line: Vec<(f64, f64)> = s
+        let marks: Vec<(f64, f64)> = s
             .iter()
-            .map(|(x, y)| (*x, y.mean))
-            .filter(|p| p.1.is_finite())
+            .filter(|p| p.y.mean.is_finite())
+            .map(|p| (p.x, p.y.mean))
             .collect();
         // A second family of series (beyond the six colours, as CD's
-        // curves beside CA's in Fig. 14) is dashed with open markers.
-        if k < COLORS.len() {
-            c.draw_series(LineSeries::new(line.clone(), col.stroke_width(2)))?
-                .label(name.clone())
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 18, y)], col.stroke_width(2))
+        // curves beside CA's in Fig. 14) is dashed with open markers. The
+        // legend entry goes with the first piece of the curve only.
+        let dashed = k >= COLORS.len();
+        for (i, line) in segments(s).into_iter().enumerate() {
+            let drawn = if dashed {
+                c.draw_series(DashedLineSeries::new(line, 6, 4, col.stroke_width(2)))?
+            } else {
+                c.draw_series(LineSeries::new(line, col.stroke_width(2)))?
+            };
+            if i == 0 {
+                let len = if dashed { 7 } else { 18 };
+                drawn.label(name.clone()).legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + len, y)], col.stroke_width(2))
                 });
-            c.draw_series(line.iter().map(|&p| Circle::new(p, 3, col.filled())))?;
+            }
+        }
+        if dashed {
+            c.draw_series(marks.iter().map(|&p| Circle::new(p, 3, col.stroke_width(1))))?;
         } else {
-            c.draw_series(DashedLineSeries::new(
-                line.clone(),
-                6,
-                4,
-                col.stroke_width(2),
-            ))?
-            .label(name.clone())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 7, y)], col.stroke_width(2)));
-            c.draw_series(line.iter().map(|&p| Circle::new(p, 3, col.stroke_width(1))))?;
+            c.draw_series(marks.iter().map(|&p| Circle::new(p, 3, col.filled())))?;
         }
         c.draw_series(
             s.iter()
-                .filter(|(_, y)| y.sem.is_finite() && y.sem > 0.0)
-                .map(|(x, y)| {
+                .filter(|p| p.y.sem.is_finite() && p.y.sem > 0.0)
+                .map(|p| {
                     PathElement::new(
-                        vec![(*x, y.mean - y.sem), (*x, y.mean + y.sem)],
+                        vec![(p.x, p.y.mean - p.y.sem), (p.x, p.y.mean + p.y.sem)],
                         col.stroke_width(1),
                     )
                 }),
@@ -234,28 +297,26 @@ pub(super) fn legend_corner(
     let unit = |px: f64, py: f64| ((px - x.0) / (x.1 - x.0), (py - y.0) / (y.1 - y.0));
     let mut pts = Vec::new();
     for (_, s) in series {
-        let line: Vec<(f64, f64)> = s
-            .iter()
-            .filter(|(_, v)| v.mean.is_finite())
-            .map(|(px, v)| unit(*px, v.mean))
-            .collect();
         for p in s
             .iter()
-            .filter(|(_, v)| v.mean.is_finite() && v.sem.is_finite())
+            .filter(|p| p.y.mean.is_finite() && p.y.sem.is_finite())
         {
-            pts.push(unit(p.0, p.1.mean - p.1.sem));
-            pts.push(unit(p.0, p.1.mean + p.1.sem));
+            pts.push(unit(p.x, p.y.mean - p.y.sem));
+            pts.push(unit(p.x, p.y.mean + p.y.sem));
         }
-        for pair in line.windows(2) {
-            for k in 0..=16 {
-                let t = k as f64 / 16.0;
-                pts.push((
-                    pair[0].0 + t * (pair[1].0 - pair[0].0),
-                    pair[0].1 + t * (pair[1].1 - pair[0].1),
-                ));
+        for line in segments(s) {
+            let line: Vec<(f64, f64)> = line.into_iter().map(|(px, py)| unit(px, py)).collect();
+            for pair in line.windows(2) {
+                for k in 0..=16 {
+                    let t = k as f64 / 16.0;
+                    pts.push((
+                        pair[0].0 + t * (pair[1].0 - pair[0].0),
+                        pair[0].1 + t * (pair[1].1 - pair[0].1),
+                    ));
+                }
             }
+            pts.extend(line);
         }
-        pts.extend(line);
     }
     let corners = [
         (SeriesLabelPosition::UpperRight, (1.0 - w, 1.0 - h)),
@@ -347,20 +408,21 @@ pub(super) fn polar(path: &Path, title: &str, series: &[(String, Vec<f64>)]) -> 
 mod tests {
     use super::*;
 
+    fn point(x: f64, y: f64, theta_c: f64) -> Point {
+        Point {
+            x,
+            y: Stat {
+                mean: y,
+                sem: 0.0,
+                n: 1,
+            },
+            theta_c,
+        }
+    }
+
     fn series(points: &[(f64, f64)]) -> Vec<Series> {
-        let s = points
-            .iter()
-            .map(|&(x, y)| {
-                (
-                    x,
-                    Stat {
-                        mean: y,
-                        sem: 0.0,
-                        n: 1,
-                    },
-                )
-            })
-            .collect();
+        // Along θc with no hole: x is the angle.
+        let s = points.iter().map(|&(x, y)| point(x, y, x)).collect();
         vec![("a curve".to_string(), s)]
     }
 
@@ -383,5 +445,58 @@ mod tests {
         let zigzag = series(&[(0.0, 0.0), (0.1, 1.0), (0.9, 0.0), (1.0, 1.0)]);
         let (_, covered) = legend_corner(&zigzag, (0.3, 0.2), (0.0, 1.0), (0.0, 1.0));
         assert!(covered > 0);
+    }
+
+    #[test]
+    fn a_curve_breaks_across_a_hole_in_its_angles_and_nowhere_else() {
+        // Along θc: 0, then 9 to 13.5 every 2.25 (the sweep's state with
+        // 2.25 to 6.75 not run): the line stops at 0 and resumes at 9.
+        let along: Vec<Point> = [0.0, 9.0, 11.25, 13.5]
+            .iter()
+            .map(|&t| point(t, 1.0 - t / 100.0, t))
+            .collect();
+        let pieces = segments(&along);
+        assert_eq!(pieces.len(), 2, "{pieces:?}");
+        assert_eq!(pieces[0], vec![(0.0, 1.0)]);
+        assert_eq!(pieces[1].len(), 3);
+        // A step of GRID joins on a finer grid; one just wider breaks.
+        let four = |b: f64| {
+            let pts: Vec<Point> = [0.0, 1.0, 2.0, 2.0 + b]
+                .iter()
+                .map(|&t| point(t, 0.0, t))
+                .collect();
+            segments(&pts).len()
+        };
+        assert_eq!(four(GRID), 1);
+        assert_eq!(four(GRID + 1e-9), 2);
+        // A sweep every 10° is one line; without 50° it is two.
+        let every = |skip: f64| {
+            let pts: Vec<Point> = (0..10)
+                .map(|k| 10.0 * f64::from(k))
+                .filter(|&t| t != skip)
+                .map(|t| point(t, 0.0, t))
+                .collect();
+            segments(&pts).len()
+        };
+        assert_eq!(every(-1.0), 1);
+        assert_eq!(every(50.0), 2);
+        // Along ρ, neighbours out of order in θc (noise) stay joined when
+        // every angle between them is there: 40 and 42.25 swap places.
+        let by_rho: Vec<Point> = [(0.60, 37.75), (0.61, 42.25), (0.62, 40.0), (0.63, 44.5)]
+            .iter()
+            .map(|&(rho, t)| point(rho, 4.0, t))
+            .collect();
+        assert_eq!(segments(&by_rho).len(), 1);
+        // ... and break where the angles between them have a hole.
+        let holed: Vec<Point> = [(0.76, 13.5), (0.78, 11.25), (0.80, 9.0), (0.85, 0.0)]
+            .iter()
+            .map(|&(rho, t)| point(rho, 4.0, t))
+            .collect();
+        assert_eq!(segments(&holed).len(), 2);
+        // A point without a value is not drawn and leaves a hole: 9 and
+        // 13.5 are 4.5 apart once 11.25 has none.
+        let mut gap = along.clone();
+        gap[2].y.mean = f64::NAN;
+        assert_eq!(segments(&gap).len(), 3);
     }
 }

@@ -29,7 +29,11 @@ pub(super) fn write_into(
                     super::label(m),
                     gs.iter()
                         .filter(|g| &g.name() == m)
-                        .map(|g| (g.theta_c, f(g)))
+                        .map(|g| Point {
+                            x: g.theta_c,
+                            y: f(g),
+                            theta_c: g.theta_c,
+                        })
                         .collect(),
                 )
             })
@@ -39,12 +43,16 @@ pub(super) fn write_into(
         methods
             .iter()
             .map(|m| {
-                let mut v: Vec<(f64, Stat)> = gs
+                let mut v: Vec<Point> = gs
                     .iter()
                     .filter(|g| &g.name() == m && g.rho.mean.is_finite())
-                    .map(|g| (g.rho.mean, f(g)))
+                    .map(|g| Point {
+                        x: g.rho.mean,
+                        y: f(g),
+                        theta_c: g.theta_c,
+                    })
                     .collect();
-                v.sort_by(|a, b| a.0.total_cmp(&b.0));
+                v.sort_by(|a, b| a.x.total_cmp(&b.x));
                 (super::label(m), v)
             })
             .collect()
@@ -97,29 +105,26 @@ pub(super) fn write_into(
         bar.inc(1);
         let png = out.join(format!("{name}.png"));
         chart(&png, title, (xl, yl), axes, &series, v)?;
+        // Along ρ, each row also names its angle group.
+        let x_name = xl.split(' ').next().unwrap_or("x");
+        let along_theta = x_name == "theta_c";
         let mut rows = Vec::new();
         for (s, pts) in &series {
-            for (x, y) in pts {
-                rows.push(vec![
-                    super::key(s),
-                    x.to_string(),
-                    y.mean.to_string(),
-                    y.sem.to_string(),
-                    y.n.to_string(),
-                ]);
+            for p in pts {
+                let mut row = vec![super::key(s), p.x.to_string()];
+                if !along_theta {
+                    row.push(p.theta_c.to_string());
+                }
+                row.extend([p.y.mean.to_string(), p.y.sem.to_string(), p.y.n.to_string()]);
+                rows.push(row);
             }
         }
-        csv(
-            &out.join(format!("{name}.csv")),
-            &[
-                "method",
-                xl.split(' ').next().unwrap_or("x"),
-                "mean",
-                "sem",
-                "runs",
-            ],
-            &rows,
-        )?;
+        let mut header = vec!["method", x_name];
+        if !along_theta {
+            header.push("theta_c");
+        }
+        header.extend(["mean", "sem", "runs"]);
+        csv(&out.join(format!("{name}.csv")), &header, &rows)?;
         written.push(format!("{name}.png"));
         written.push(format!("{name}.csv"));
         Ok(())
@@ -239,7 +244,13 @@ pub(super) fn write_into(
                 .map(|q| {
                     (
                         format!("{prefix}P{q}"),
-                        own.iter().map(|g| (g.rho.mean, g.p_q[q])).collect(),
+                        own.iter()
+                            .map(|g| Point {
+                                x: g.rho.mean,
+                                y: g.p_q[q],
+                                theta_c: g.theta_c,
+                            })
+                            .collect(),
                     )
                 })
                 .collect::<Vec<Series>>()
@@ -303,7 +314,17 @@ pub(super) fn write_into(
         };
         let series: Vec<Series> = picks
             .iter()
-            .map(|c| (label(c), (0..7).map(|q| (q as f64, c.p_q[q])).collect()))
+            // One interpolation, one bracket: the line is never broken.
+            .map(|c| {
+                let points = (0..7)
+                    .map(|q| Point {
+                        x: q as f64,
+                        y: c.p_q[q],
+                        theta_c: c.theta_c[0],
+                    })
+                    .collect();
+                (label(c), points)
+            })
             .collect();
         let name = format!("fig15_connectivity_rho{}", (target * 10.0).round() as i64);
         let png = out.join(format!("{name}.png"));
