@@ -24,19 +24,12 @@ fn figures(inputs: &[&Path], out: &Path) {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
 
-/// The paper's protocols as committed (`docs/figures/paper/`): the figures'
-/// data files and `comparison.md` written from them now are the committed
-/// ones, byte for byte. A change to the results, the metrics or the
-/// comparison that is not regenerated fails here.
-#[test]
-fn comparison_and_the_figures_data_regenerate_identically_from_the_committed_results() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/figures/paper");
-    let committed = root.join("figures");
-    let out = dir("committed").join("figures");
-    let inputs: Vec<PathBuf> = ["ca.jsonl", "cd.jsonl", "ca-floor.jsonl", "ca-statics.jsonl"]
-        .iter()
-        .map(|f| root.join(f))
-        .collect();
+/// Writes the figures of `inputs` (in `root`) afresh and compares every
+/// data file with the committed one in `committed`, byte for byte (the
+/// PNGs are checked to be there). Returns the fresh `comparison.md`.
+fn regenerates_identically(root: &Path, inputs: &[&str], committed: &Path, how: &str) -> String {
+    let out = dir(&format!("committed-{}", inputs.len())).join("figures");
+    let inputs: Vec<PathBuf> = inputs.iter().map(|f| root.join(f)).collect();
     figures(
         &inputs.iter().map(PathBuf::as_path).collect::<Vec<_>>(),
         &out,
@@ -45,11 +38,16 @@ fn comparison_and_the_figures_data_regenerate_identically_from_the_committed_res
         let mut v: Vec<String> = std::fs::read_dir(d)
             .unwrap()
             .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .filter(|n| {
+                !inputs
+                    .iter()
+                    .any(|i| i.file_name().unwrap().to_string_lossy() == *n)
+            })
             .collect();
         v.sort();
         v
     };
-    assert_eq!(names(&committed), names(&out), "the same files");
+    assert_eq!(names(committed), names(&out), "the same files");
     let mut compared = 0;
     for n in names(&out) {
         if n.ends_with(".png") {
@@ -59,18 +57,45 @@ fn comparison_and_the_figures_data_regenerate_identically_from_the_committed_res
             std::fs::read(committed.join(&n)).unwrap(),
             std::fs::read(out.join(&n)).unwrap(),
         );
-        assert!(
-            a == b,
-            "{n} differs from the committed one: run the command in docs/figures/paper/README.md"
-        );
+        assert!(a == b, "{n} differs from the committed one: run {how}");
         compared += 1;
     }
     assert!(compared > 10, "only {compared} data files compared");
-    let md = std::fs::read_to_string(out.join("comparison.md")).unwrap();
+    std::fs::read_to_string(out.join("comparison.md")).unwrap()
+}
+
+/// The paper's protocols as committed (`docs/figures/paper/`): the figures'
+/// data files and `comparison.md` written from them now are the committed
+/// ones, byte for byte. A change to the results, the metrics or the
+/// comparison that is not regenerated fails here.
+#[test]
+fn comparison_and_the_figures_data_regenerate_identically_from_the_committed_results() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/figures/paper");
+    let md = regenerates_identically(
+        &root,
+        &["ca.jsonl", "cd.jsonl", "ca-floor.jsonl", "ca-statics.jsonl"],
+        &root.join("figures"),
+        "the command in docs/figures/paper/README.md",
+    );
     assert!(
         md.contains("`ca.jsonl`, `cd.jsonl`, `ca-floor.jsonl`, `ca-statics.jsonl`"),
         "{md}"
     );
+}
+
+/// The reduced-size CD/CA figures of README (`docs/figures/cd-small/`), the
+/// same way: they went stale once (a rule of the comparison changed and
+/// they were not rewritten), and nothing noticed.
+#[test]
+fn the_reduced_size_figures_regenerate_identically_from_their_results() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/figures/cd-small");
+    let md = regenerates_identically(
+        &root,
+        &["results.jsonl"],
+        &root,
+        "the granrec figures command of README's reduced-size section",
+    );
+    assert!(md.contains("`results.jsonl`"), "{md}");
 }
 
 /// A hand-made results file: `method` at the given (θc, ρ), two seeds each

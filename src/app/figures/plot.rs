@@ -225,7 +225,11 @@ pub(super) fn chart(
             }
         }
         if dashed {
-            c.draw_series(marks.iter().map(|&p| Circle::new(p, 3, col.stroke_width(1))))?;
+            c.draw_series(
+                marks
+                    .iter()
+                    .map(|&p| Circle::new(p, 3, col.stroke_width(1))),
+            )?;
         } else {
             c.draw_series(marks.iter().map(|&p| Circle::new(p, 3, col.filled())))?;
         }
