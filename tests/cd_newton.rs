@@ -507,8 +507,9 @@ fn the_gap_projection_reports_its_sweeps_and_its_cap() {
     // A row of five disks on the floor, each overlapping the next by
     // 1e-3 d, and nothing moving: the step has nothing to solve but the
     // projection has to push the row apart, disk after disk. Without a cap
-    // it converges in a few sweeps; capped at one sweep it stops with a gap
-    // still off by more than its tolerance, and says so.
+    // it converges in a few sweeps; capped at one sweep (and then the one
+    // sweep allowed after a cap) it stops with a gap still off by more than
+    // its tolerance, and says so.
     let s = scene(60.0);
     let spacing = 1.0 - 1e-3;
     let disks: Vec<(f64, f64)> = (0..5).map(|i| (8.0 + spacing * i as f64, 0.5)).collect();
@@ -533,7 +534,7 @@ fn the_gap_projection_reports_its_sweeps_and_its_cap() {
     );
     assert!(worst <= 1e-8, "overlap {worst} d left");
     let (capped, worst) = run(1);
-    assert_eq!(capped.projection_sweeps, 1);
+    assert_eq!(capped.projection_sweeps, 2);
     assert!(capped.projection_capped);
     assert!(worst > 1e-8, "overlap {worst} d left");
 }

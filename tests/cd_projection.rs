@@ -12,6 +12,7 @@ mod common;
 
 use glam::DVec2;
 use granrec::cd::{Solver, SolverKind, StepStats};
+use granrec::deposition::run;
 use granrec::scene::{Method, Scene, SubstrateKind};
 use granrec::world::bed::Bed;
 
@@ -253,4 +254,138 @@ fn the_direct_phase_never_moves_a_disk_farther_than_a_step_can() {
         unbounded > bound,
         "without the bound the phase should jump (largest correction {unbounded:.3} d): {st:?}"
     );
+}
+
+#[test]
+fn a_disk_caught_above_an_exact_width_pocket_rests_there_without_a_cycle() {
+    // The cycle built by hand. A row substrate 8 d wide, its first layer in
+    // every pocket, the second in every pocket but one: that one is exactly
+    // a diameter wide between its two neighbours. Every free disk is off
+    // its lattice site by up to 1e-9 d (a bed's positions are exact to the
+    // projection's tolerance only). A disk released 0.1 d above the empty
+    // site falls in and is caught by no-slip friction on the tangents of
+    // its two side contacts a little above the site, where their gaps,
+    // about h²/2d, count as touching. From there, pulling the two loaded
+    // gaps closed pushed the neighbours into the layer below, pushing them
+    // out re-opened the gaps, and the sweeps cycled to their cap in 2555
+    // of 3000 steps with the bed at rest, creeping the caught disk down
+    // (2e-7 d a step: the frictionless motion the pull limit exists to
+    // forbid) and leaving 695 steps unconverged. Leaving those gaps open
+    // after a cap ended the cycle in 2180 of those steps, but 1450 steps in
+    // a row were unconverged: the Gauss–Seidel fallback of one loaded a
+    // contact across a gap of 9e-5 d, which the next step then counted as
+    // closed (friction and a closing target beside a stuck contact: no
+    // solution), and so on. Measured with both rules: 6 capped steps, 5
+    // unconverged, the disk at rest 1.1e-3 d above its site.
+    let mut s = Scene::default();
+    s.method = Method::Cd;
+    s.theta_c_deg = 22.5;
+    s.substrate.kind = SubstrateKind::Row;
+    s.box_.width_d = 8.0;
+    let h = 3f64.sqrt() / 2.0;
+    let mut state = 12345u64;
+    let mut jitter = || {
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0) * 1e-9
+    };
+    let fixed: Vec<(f64, f64)> = (0..8).map(|i| (0.5 + i as f64, 0.5)).collect();
+    let mut free: Vec<(f64, f64)> = (0..8)
+        .map(|i| (1.0 + i as f64 + jitter(), 0.5 + h + jitter()))
+        .collect();
+    free.extend(
+        (0..8)
+            .filter(|&i| i != 4)
+            .map(|i| (0.5 + i as f64 + jitter(), 0.5 + 2.0 * h + jitter())),
+    );
+    let site = 0.5 + 2.0 * h;
+    free.push((4.5, site + 0.1));
+    let mut bed = common::bed_with(&s, &fixed, &free);
+    let caught = bed.len() - 1;
+    let d = s.diameter();
+    let mut solver = Solver::new(&s, &bed);
+    let (steps, mut capped, mut unconverged) = (3000, 0, 0);
+    let mut y_at_rest = f64::NAN;
+    let mut last = StepStats::default();
+    for k in 0..steps {
+        last = solver.step(&mut bed, &mut ());
+        capped += u32::from(last.projection_capped);
+        unconverged += u32::from(!last.converged);
+        if k == steps - 1000 {
+            y_at_rest = bed.pos[caught].y;
+        }
+    }
+    let above = bed.pos[caught].y / d - site;
+    let crept = (bed.pos[caught].y - y_at_rest).abs() / d;
+    let overlap = bed
+        .contacts(0.0)
+        .iter()
+        .map(|c| -c.gap / d)
+        .fold(0.0, f64::max);
+    eprintln!(
+        "exact-width pocket: {capped} of {steps} steps capped, {unconverged} unconverged, the disk {above:.3e} d above its site, crept {crept:.3e} d in the last 1000 steps, overlap {overlap:.3e} d"
+    );
+    // The case itself: the disk fell, and was caught above its site (at the
+    // site it would rest on the layer below, and nothing would cycle).
+    assert!(
+        above > 1e-5 && above < 1e-2,
+        "the disk ends {above:e} d above its site"
+    );
+    assert!(
+        last.max_speed < s.release.rest_speed,
+        "not at rest: {last:?}"
+    );
+    assert!(capped * 100 < steps, "{capped} of {steps} steps at the cap");
+    assert!(
+        unconverged * 100 < steps,
+        "{unconverged} of {steps} steps unconverged"
+    );
+    // At rest it stays: a locked disk is not pulled.
+    assert!(
+        crept < 1e-9,
+        "the caught disk crept {crept:e} d in 1000 steps"
+    );
+    assert!(overlap <= 1e-9, "overlap {overlap:e} d left");
+}
+
+#[test]
+fn a_disk_caught_in_a_pocket_of_the_second_layer_leaves_no_overlap_and_no_cycle() {
+    // The same case in depositions: on the row substrate the second
+    // layer's pockets are d apart, so an empty pocket between two filled
+    // ones is exactly one diameter wide, and a disk dropping into it is
+    // caught on the tangents of its two side contacts a little above the
+    // pocket, where the sweeps cycle to their cap. Stopped there, they left
+    // overlaps behind, the next step's sweeps took them up again, and the
+    // cycle ran on at the cap step after step with the bed at rest
+    // (measured on these runs before the fix: seed 0, 1153 of 6953 steps at
+    // the cap and an overlap of 1.5e-7 d at the end).
+    let mut capped = 0;
+    for seed in 0..4 {
+        let mut s = Scene::default();
+        s.method = Method::Cd;
+        s.theta_c_deg = 22.5;
+        s.substrate.kind = SubstrateKind::Row;
+        s.box_.width_d = 32.0;
+        s.disks.count = 300;
+        s.release.seed = seed;
+        let cd = run(&s, &mut ()).unwrap().cd.unwrap();
+        assert!(cd.settled, "seed {seed}: {cd:?}");
+        // The projection's own tolerance, 1e-9 d.
+        assert!(
+            cd.final_max_overlap_d <= 1e-9,
+            "seed {seed}: overlap {:.3e} d left",
+            cd.final_max_overlap_d
+        );
+        assert!(
+            cd.projection_capped_steps * 100 < cd.steps,
+            "seed {seed}: {} of {} steps at the cap",
+            cd.projection_capped_steps,
+            cd.steps
+        );
+        capped += cd.projection_capped_steps;
+    }
+    // The case itself: some run must reach the cap, or this test no longer
+    // exercises it (pick seeds that do).
+    assert!(capped > 0, "no run reached the projection's cap");
 }

@@ -211,9 +211,11 @@ fn cd_lattice(
     count: i64,
     solver: SolverKind,
     direct: bool,
+    seed: i64,
 ) -> (f64, f64, Guard, Scene, granrec::deposition::RunOutput) {
     let mut s = cd_scene(0.0, SubstrateKind::Row, 8.0);
     s.disks.count = count;
+    s.release.seed = seed;
     s.cd.solver = solver;
     s.cd.projection_direct = Some(direct);
     let mut g = Guard::new(&s);
@@ -222,11 +224,47 @@ fn cd_lattice(
     (dev, layers, g, s, out)
 }
 
-/// What the CD growth at θc = 0 must keep, at any size.
-fn assert_cd_zero_angle_growth(count: i64, solver: SolverKind, direct: bool) {
-    let (dev, layers, g, s, out) = cd_lattice(count, solver, direct);
+/// What the CD growth at θc = 0 must keep, at any size, run by run over
+/// `seeds`, and over them all: the mean ρ off the lattice and, with the
+/// direct phase, few steps unconverged.
+fn assert_cd_zero_angle_growth(count: i64, solver: SolverKind, direct: bool, seeds: &[i64]) {
+    let (mut steps, mut unconverged, mut rho_sum) = (0, 0, 0.0);
+    for &seed in seeds {
+        let (g, rho) = cd_zero_angle_growth(count, solver, direct, seed);
+        steps += g.steps;
+        unconverged += g.unconverged;
+        rho_sum += rho;
+    }
+    // Not the lattice: the first layer sits in its pockets (to 1e-4 d), but
+    // from the second layer on a disk rolling into a pocket also touches a
+    // seated neighbour, and without sliding its three contacts lock it
+    // before it reaches the bottom (a static equilibrium of the model, not
+    // a solver failure: CA ignores that friction). A single bed may still
+    // grow as the lattice (ρ 0.908 in 3 of 36 seeds, with and without the
+    // changes of issue #12's projection), so over several seeds it is the
+    // mean that must stay off it.
+    let rho = rho_sum / seeds.len() as f64;
+    assert!(
+        rho > 0.75 && rho < 0.88,
+        "mean ρ = {rho} over seeds {seeds:?} (lattice 0.907)"
+    );
+    // The direct phase closes the projection's gaps that over-determined
+    // the next steps. Measured over seeds 1–36 (200 disks): 407 of 184 084
+    // steps unconverged (0.22 %), 39 at most in a run; seeds 1–6, 57 of
+    // about 30 400. (Before the rules for an unconverged step's impulses and
+    // for a capped projection: 688, 0.37 %, and 71 at most.)
+    assert!(
+        !direct || unconverged * 250 < steps,
+        "{unconverged} of {steps} steps unconverged with the direct projection over seeds {seeds:?}"
+    );
+}
+
+/// One run of [`assert_cd_zero_angle_growth`], its own checks; returns the
+/// guard and ρ.
+fn cd_zero_angle_growth(count: i64, solver: SolverKind, direct: bool, seed: i64) -> (Guard, f64) {
+    let (dev, layers, g, s, out) = cd_lattice(count, solver, direct, seed);
     eprintln!(
-        "CD ({solver:?}, direct projection {direct}) θc = 0, {count} disks: steps {}, at the cap {}, overlap {:.2e} d, energy rise {:.2e} / {:.2e} (capped) m g d, ρ {:?}, largest lattice deviation {dev:.2e} d, on sites {:.3}",
+        "CD ({solver:?}, direct projection {direct}) θc = 0, {count} disks, seed {seed}: steps {}, at the cap {}, overlap {:.2e} d, energy rise {:.2e} / {:.2e} (capped) m g d, ρ {:?}, largest lattice deviation {dev:.2e} d, on sites {:.3}",
         g.steps,
         g.unconverged,
         g.worst_overlap / g.d,
@@ -253,14 +291,6 @@ fn assert_cd_zero_angle_growth(count: i64, solver: SolverKind, direct: bool) {
         g.unconverged,
         g.steps
     );
-    // The direct phase closes the projection's gaps that over-determined
-    // the next steps: measured 2 of 5066 unconverged (26 of 5164 without).
-    assert!(
-        !direct || g.unconverged * 500 < g.steps,
-        "{} of {} steps unconverged with the direct projection",
-        g.unconverged,
-        g.steps
-    );
     assert!(layers as i64 >= count / 8 - 8, "only {layers} layers");
     let cd = out.cd.unwrap();
     assert!(cd.settled);
@@ -269,13 +299,7 @@ fn assert_cd_zero_angle_growth(count: i64, solver: SolverKind, direct: bool) {
         "final overlap {}",
         cd.final_max_overlap_d
     );
-    // Not the lattice: the first layer sits in its pockets (to 1e-4 d), but
-    // from the second layer on a disk rolling into a pocket also touches a
-    // seated neighbour, and without sliding its three contacts lock it
-    // before it reaches the bottom (a static equilibrium of the model, not
-    // a solver failure: CA ignores that friction).
     let rho = out.metrics.rho.unwrap();
-    assert!(rho > 0.75 && rho < 0.88, "ρ = {rho} (lattice 0.907)");
     let first: Vec<f64> = out.bed.pos[out.bed.n_fixed..]
         .iter()
         .map(|p| p.y / s.diameter())
@@ -284,8 +308,9 @@ fn assert_cd_zero_angle_growth(count: i64, solver: SolverKind, direct: bool) {
     assert_eq!(first.len(), 8, "first layer {first:?}");
     // Gauss–Seidel seats every disk of the first layer in its pocket. The
     // exact solver jams some on a seated neighbour first, as the layers
-    // above jam (measured: 2 of 8, 2.8e-3 d above the pocket): each such
-    // disk must touch a first-layer neighbour and stay within 1e-2 d.
+    // above jam (measured: 2 of 8, 2.8e-3 d above the pocket, without the
+    // direct phase): each such disk must touch a first-layer neighbour and
+    // stay within 1e-2 d.
     let d = s.diameter();
     let layer: Vec<DVec2> = out.bed.pos[out.bed.n_fixed..]
         .iter()
@@ -297,12 +322,10 @@ fn assert_cd_zero_angle_growth(count: i64, solver: SolverKind, direct: bool) {
         if (y - 0.5 - H).abs() < 1e-4 {
             continue;
         }
-        // With the projection's direct phase the jams above came from the
-        // gaps its sweeps left: every first-layer disk is seated.
-        assert!(
-            !direct,
-            "first layer at y = {y} d with the direct projection"
-        );
+        // With the direct phase too: seed 6 has a disk 5.8e-4 d above its
+        // pocket, caught between two seated neighbours exactly d apart.
+        // (Every disk was seated on seed 1 while the projection's cycle
+        // crept caught disks into their pockets.)
         assert!(
             solver == SolverKind::Newton && y > 0.5 + H && y < 0.5 + H + 1e-2,
             "first layer at y = {y} d"
@@ -318,6 +341,7 @@ fn assert_cd_zero_angle_growth(count: i64, solver: SolverKind, direct: bool) {
             "first-layer disk at y = {y} d, off its pocket, touches no neighbour"
         );
     }
+    (g, rho)
 }
 
 #[test]
@@ -332,7 +356,7 @@ fn cd_at_zero_angle_grows_stably_and_jams_off_the_lattice() {
     // bounds with a margin over those (docs/physics.md, "Hard cases"). (Up
     // to issue #11, while touching contacts had the target −g/dt, ~10 % of
     // the steps reached the cap and overlaps reached 2e-2 d.)
-    assert_cd_zero_angle_growth(200, SolverKind::Nlgs, false);
+    assert_cd_zero_angle_growth(200, SolverKind::Nlgs, false, &[1]);
 }
 
 #[test]
@@ -340,26 +364,27 @@ fn cd_at_zero_angle_grows_stably_with_the_newton_solver() {
     // The same case and bounds with the Newton step solver: every step it
     // solves meets the laws to 1e-7 g·dt, the others fall back to
     // Gauss–Seidel (counted as unconverged when inexact).
-    assert_cd_zero_angle_growth(200, SolverKind::Newton, false);
+    assert_cd_zero_angle_growth(200, SolverKind::Newton, false, &[1]);
 }
 
 #[test]
 fn cd_at_zero_angle_grows_stably_with_the_newton_solver_and_the_direct_projection() {
-    // The same case with `cd.projection_direct = true`: the same bounds, at
-    // most one step in 500 unconverged, and no first-layer disk jammed.
-    assert_cd_zero_angle_growth(200, SolverKind::Newton, true);
+    // The same case with `cd.projection_direct = true` (the default at
+    // θc = 0), over six seeds: the same bounds, and at most one step in 250
+    // unconverged over them.
+    assert_cd_zero_angle_growth(200, SolverKind::Newton, true, &[1, 2, 3, 4, 5, 6]);
 }
 
 #[test]
 #[ignore = "heavy: 1600 disks of CD, more than 25 minutes; see docs/physics.md"]
 fn cd_at_zero_angle_grows_stably_over_two_hundred_layers() {
-    assert_cd_zero_angle_growth(1600, SolverKind::Nlgs, false);
+    assert_cd_zero_angle_growth(1600, SolverKind::Nlgs, false, &[1]);
 }
 
 #[test]
 #[ignore = "heavy: 1600 disks of CD with the Newton solver, about 13 CPU-minutes; see docs/physics.md"]
 fn cd_at_zero_angle_grows_stably_over_two_hundred_layers_with_the_newton_solver() {
-    assert_cd_zero_angle_growth(1600, SolverKind::Newton, false);
+    assert_cd_zero_angle_growth(1600, SolverKind::Newton, false, &[1]);
 }
 
 #[test]

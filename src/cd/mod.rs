@@ -280,6 +280,9 @@ pub struct Solver {
     /// The law residual of the current state, where a pass of the step
     /// already measured it (`step.rs`).
     known_law_residual: Option<f64>,
+    /// Whether the last step solved its laws (`converged`): only then do its
+    /// impulses close their contacts for the next one (`warm_start`).
+    last_exact: bool,
     /// The split at the bed at rest (`split.rs`), with its own workspace.
     split: split::Split,
     order: Vec<u32>,
@@ -355,6 +358,7 @@ impl Solver {
             newton: Default::default(),
             neighbours: Default::default(),
             known_law_residual: None,
+            last_exact: true,
             split: Default::default(),
             order: Vec::new(),
             hot: Vec::new(),

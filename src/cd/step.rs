@@ -93,6 +93,7 @@ impl Solver {
             projection_direct: projected.direct,
             ..out
         };
+        self.last_exact = converged;
         self.build_views(bed, obs.wants_cd_contacts());
         stats.stage.other = (stage_seconds() - t0) - stats.stage.total();
         obs.cd_step(&CdStepView {

@@ -24,9 +24,21 @@ impl Solver {
     /// sweeps at most, until every gap is within `projection_tolerance`).
     /// Only positions move, along normals: no velocity, impulse or rotation
     /// changes, and a disk at rest on touching contacts is not touched.
+    ///
+    /// Sweeps that reach their cap have met a cycle: a disk caught by
+    /// no-slip friction on two nearly opposite contacts (an exact-width
+    /// pocket of the row substrate's second layer) whose loaded gaps,
+    /// pulled closed, push its neighbours into the layer below, while the
+    /// pushes re-open them and every sweep's moves raise the pull limit.
+    /// With an exact step, more sweeps then follow over every contact that
+    /// leave a loaded gap up to `touching` between two bodies at rest open
+    /// (the next step counts it as touching, with the target `un* = 0`) and
+    /// do the rest as before: they push out what the cycle overlapped and
+    /// pull the other gaps. `capped` reports the first sweeps' cap.
     /// Returns what it did ([`Projected`]).
     pub(super) fn project(&mut self, bed: &mut Bed) -> Projected {
         let tol = self.params.projection_tolerance;
+        let touching = self.params.touching;
         let mut largest = 0.0f64;
         let mut lift = 0.0;
         let g = self.params.gravity;
@@ -89,137 +101,159 @@ impl Solver {
         let mut capped = false;
         let mut direct = 0;
         let mut history: Vec<f64> = Vec::new();
-        for sweep in 0..self.params.projection_sweeps {
-            let mut worst = 0.0f64;
-            if sweep > 0 {
-                if next.is_empty() {
+        for after_cap in [false, true] {
+            if after_cap {
+                // Only an exact step tells which bodies are at rest: with
+                // Gauss–Seidel these sweeps would be the first ones again.
+                if !capped || !exact {
                     break;
                 }
-                for &k in &next {
-                    in_next[k as usize] = false;
-                    in_cur[k as usize] = true;
-                    cur.push(std::cmp::Reverse(k));
-                }
-                next.clear();
-            }
-            sweeps = sweep + 1;
-            let mut scan = 0usize;
-            loop {
-                let k = if sweep == 0 {
-                    if scan == nc {
-                        break;
-                    }
-                    scan += 1;
-                    scan - 1
-                } else {
-                    match cur.pop() {
-                        Some(std::cmp::Reverse(k)) => {
-                            in_cur[k as usize] = false;
-                            k as usize
-                        }
-                        None => break,
-                    }
-                };
-                let c = self.contacts[k];
-                let a = c.a as usize;
-                let (jb, d, gap) = self.geometry(bed, k);
-                let imb = if jb == a { 0.0 } else { self.inv_m[jb] };
-                let dist = d.length();
-                if gap.abs() <= tol {
-                    continue;
-                }
-                if gap > 0.0 {
-                    // Loaded: its last local solve (or Newton row) kept it
-                    // closed. Not `Rn > 0` alone: under-relaxed Gauss–Seidel
-                    // leaves a separating contact a decaying Rn (0.2× a
-                    // sweep) that would glue a falling disk to its support.
-                    let loaded = c.r[0] > 0.0 && c.status != ContactStatus::Open;
-                    if !loaded {
-                        continue;
-                    }
-                    if gap > self.allowed(k) + tol {
-                        continue;
-                    }
-                }
-                // A body that did not move in this step (slower than the
-                // law tolerance) has an exact position: the step's tangent
-                // error is the moving body's alone, so it takes the whole
-                // correction. (Sharing it pushed a resting bed down, disk by
-                // disk to the substrate, tens of sweeps a step.)
-                let (mut ima, mut imb) = (self.inv_m[a], imb);
-                let (sa, sb) = (self.still[a], self.still[jb]);
-                if jb != a && sa != sb {
-                    if sa {
-                        ima = 0.0;
-                    } else {
-                        imb = 0.0;
-                    }
-                }
-                let n = d / dist;
-                let share = gap / (ima + imb);
-                // m·Δy = −n_y·share on a, +n_y·share on b: equal and opposite.
-                bed.pos[a] -= n * (share * ima);
-                let step_a = (share * ima).abs();
-                self.moved[a] += step_a;
-                self.own[k][0] += step_a;
-                if jb != a {
-                    bed.pos[jb] += n * (share * imb);
-                    let step_b = (share * imb).abs();
-                    self.moved[jb] += step_b;
-                    self.own[k][1] += step_b;
-                }
-                // m g Δy of the bodies moved: zero when both move.
-                lift += g
-                    * n.y
-                    * share
-                    * (f64::from(u8::from(imb > 0.0)) - f64::from(u8::from(ima > 0.0)));
-                worst = worst.max(gap.abs());
-                for body in [a, jb] {
-                    for &k2 in &self.proj_list[self.proj_start[body]..self.proj_start[body + 1]] {
-                        let k2u = k2 as usize;
-                        if k2u > k {
-                            // Sweep 0 visits every contact anyway.
-                            if sweep > 0 && !in_cur[k2u] {
-                                in_cur[k2u] = true;
-                                cur.push(std::cmp::Reverse(k2));
-                            }
-                        } else if !in_next[k2u] {
-                            in_next[k2u] = true;
-                            next.push(k2);
-                        }
-                    }
-                }
-            }
-            largest = largest.max(worst);
-            if worst <= tol {
-                break;
-            }
-            capped = sweeps == self.params.projection_sweeps;
-            // Stalled: the worst correction has not halved in the last
-            // `projection_stall` sweeps. One direct phase, then the sweeps
-            // go on over every contact (they find the gaps it closed within
-            // the tolerance, and check the contacts it did not hold).
-            history.push(worst);
-            let stall = self.params.projection_stall as usize;
-            if !capped
-                && stall > 0
-                && direct < 2
-                && history.len() > stall
-                && worst > self.params.projection_stall_ratio * history[history.len() - 1 - stall]
-            {
-                direct += 1;
-                let Some(moved) = self.direct_phase(bed, &mut lift) else {
-                    // Undone: the sweeps go on as if it had not been tried.
-                    continue;
-                };
-                largest = largest.max(moved);
-                history.clear();
                 cur.clear();
                 in_cur.iter_mut().for_each(|x| *x = false);
-                for k in 0..nc {
-                    if !in_next[k] {
-                        in_next[k] = true;
-                        next.push(k as u32);
+                next.clear();
+                in_next.iter_mut().for_each(|x| *x = false);
+            }
+            let before = sweeps;
+            for sweep in 0..self.params.projection_sweeps {
+                let mut worst = 0.0f64;
+                if sweep > 0 {
+                    if next.is_empty() {
+                        break;
+                    }
+                    for &k in &next {
+                        in_next[k as usize] = false;
+                        in_cur[k as usize] = true;
+                        cur.push(std::cmp::Reverse(k));
+                    }
+                    next.clear();
+                }
+                sweeps = before + sweep + 1;
+                let mut scan = 0usize;
+                loop {
+                    let k = if sweep == 0 {
+                        if scan == nc {
+                            break;
+                        }
+                        scan += 1;
+                        scan - 1
+                    } else {
+                        match cur.pop() {
+                            Some(std::cmp::Reverse(k)) => {
+                                in_cur[k as usize] = false;
+                                k as usize
+                            }
+                            None => break,
+                        }
+                    };
+                    let c = self.contacts[k];
+                    let a = c.a as usize;
+                    let (jb, d, gap) = self.geometry(bed, k);
+                    let imb = if jb == a { 0.0 } else { self.inv_m[jb] };
+                    let dist = d.length();
+                    if gap.abs() <= tol {
+                        continue;
+                    }
+                    if gap > 0.0 {
+                        // Loaded: its last local solve (or Newton row) kept it
+                        // closed. Not `Rn > 0` alone: under-relaxed Gauss–Seidel
+                        // leaves a separating contact a decaying Rn (0.2× a
+                        // sweep) that would glue a falling disk to its support.
+                        let loaded = c.r[0] > 0.0 && c.status != ContactStatus::Open;
+                        if !loaded {
+                            continue;
+                        }
+                        if after_cap && self.still[a] && self.still[jb] && gap <= touching {
+                            continue;
+                        }
+                        if gap > self.allowed(k) + tol {
+                            continue;
+                        }
+                    }
+                    // A body that did not move in this step (slower than the
+                    // law tolerance) has an exact position: the step's tangent
+                    // error is the moving body's alone, so it takes the whole
+                    // correction. (Sharing it pushed a resting bed down, disk by
+                    // disk to the substrate, tens of sweeps a step.)
+                    let (mut ima, mut imb) = (self.inv_m[a], imb);
+                    let (sa, sb) = (self.still[a], self.still[jb]);
+                    if jb != a && sa != sb {
+                        if sa {
+                            ima = 0.0;
+                        } else {
+                            imb = 0.0;
+                        }
+                    }
+                    let n = d / dist;
+                    let share = gap / (ima + imb);
+                    // m·Δy = −n_y·share on a, +n_y·share on b: equal and opposite.
+                    bed.pos[a] -= n * (share * ima);
+                    let step_a = (share * ima).abs();
+                    self.moved[a] += step_a;
+                    self.own[k][0] += step_a;
+                    if jb != a {
+                        bed.pos[jb] += n * (share * imb);
+                        let step_b = (share * imb).abs();
+                        self.moved[jb] += step_b;
+                        self.own[k][1] += step_b;
+                    }
+                    // m g Δy of the bodies moved: zero when both move.
+                    lift += g
+                        * n.y
+                        * share
+                        * (f64::from(u8::from(imb > 0.0)) - f64::from(u8::from(ima > 0.0)));
+                    worst = worst.max(gap.abs());
+                    for body in [a, jb] {
+                        for &k2 in &self.proj_list[self.proj_start[body]..self.proj_start[body + 1]]
+                        {
+                            let k2u = k2 as usize;
+                            if k2u > k {
+                                // Sweep 0 visits every contact anyway.
+                                if sweep > 0 && !in_cur[k2u] {
+                                    in_cur[k2u] = true;
+                                    cur.push(std::cmp::Reverse(k2));
+                                }
+                            } else if !in_next[k2u] {
+                                in_next[k2u] = true;
+                                next.push(k2);
+                            }
+                        }
+                    }
+                }
+                largest = largest.max(worst);
+                if worst <= tol {
+                    break;
+                }
+                if after_cap {
+                    continue;
+                }
+                capped = sweeps == self.params.projection_sweeps;
+                // Stalled: the worst correction has not halved in the last
+                // `projection_stall` sweeps. One direct phase, then the sweeps
+                // go on over every contact (they find the gaps it closed within
+                // the tolerance, and check the contacts it did not hold).
+                history.push(worst);
+                let stall = self.params.projection_stall as usize;
+                if !capped
+                    && stall > 0
+                    && direct < 2
+                    && history.len() > stall
+                    && worst
+                        > self.params.projection_stall_ratio * history[history.len() - 1 - stall]
+                {
+                    direct += 1;
+                    let Some(moved) = self.direct_phase(bed, &mut lift) else {
+                        // Undone: the sweeps go on as if it had not been tried.
+                        continue;
+                    };
+                    largest = largest.max(moved);
+                    history.clear();
+                    cur.clear();
+                    in_cur.iter_mut().for_each(|x| *x = false);
+                    for k in 0..nc {
+                        if !in_next[k] {
+                            in_next[k] = true;
+                            next.push(k as u32);
+                        }
                     }
                 }
             }
