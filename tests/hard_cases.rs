@@ -264,7 +264,7 @@ fn assert_cd_zero_angle_growth(count: i64, solver: SolverKind, direct: bool, see
 fn cd_zero_angle_growth(count: i64, solver: SolverKind, direct: bool, seed: i64) -> (Guard, f64) {
     let (dev, layers, g, s, out) = cd_lattice(count, solver, direct, seed);
     eprintln!(
-        "CD ({solver:?}, direct projection {direct}) θc = 0, {count} disks, seed {seed}: steps {}, at the cap {}, overlap {:.2e} d, energy rise {:.2e} / {:.2e} (capped) m g d, ρ {:?}, largest lattice deviation {dev:.2e} d, on sites {:.3}",
+        "CD ({solver:?}, direct projection {direct}) θc = 0, {count} disks, seed {seed}: steps {}, unconverged {}, overlap {:.2e} d, energy rise {:.2e} / {:.2e} (capped) m g d, ρ {:?}, largest lattice deviation {dev:.2e} d, on sites {:.3}",
         g.steps,
         g.unconverged,
         g.worst_overlap / g.d,
