@@ -148,6 +148,16 @@ impl Solver {
     }
 
     pub(super) fn warm_start(&mut self) {
+        // Closed by its last impulse, if that impulse was part of a
+        // solution. After a Newton step that ended unconverged (its
+        // Gauss–Seidel fallback's impulses are not one), a contact with a
+        // gap counts as closing, not closed: given friction and its closing
+        // target beside a stuck contact, it had no solution again, the
+        // fallback loaded it again, and the chain ran on (a disk in an
+        // exact-width pocket: 1450 unconverged steps in a row, 5 with this
+        // rule; `tests/cd_projection.rs`). Gauss–Seidel's steps are all
+        // inexact, and keep the rule as it was.
+        let trusted = self.last_exact || self.params.solver != SolverKind::Newton;
         // Merge-join of two lists sorted by key.
         let mut j = 0;
         for k in 0..self.contacts.len() {
@@ -159,17 +169,6 @@ impl Solver {
                 let (_, r, status) = self.warm[j];
                 self.contacts[k].r = r;
                 self.contacts[k].status = status;
-                // Closed by its last impulse, if that impulse was part of a
-                // solution. After a Newton step that ended unconverged (its
-                // Gauss–Seidel fallback's impulses are not one), a contact
-                // with a gap counts as closing, not closed: given friction
-                // and its closing target beside a stuck contact, it had no
-                // solution again, the fallback loaded it again, and the
-                // chain ran on (a disk in an exact-width pocket: 1450
-                // unconverged steps in a row, 5 with this rule;
-                // `tests/cd_projection.rs`). Gauss–Seidel's steps are all
-                // inexact, and keep the rule as it was.
-                let trusted = self.last_exact || self.params.solver != SolverKind::Newton;
                 if trusted || self.contacts[k].gap <= self.params.touching {
                     self.contacts[k].closed = true;
                 }
