@@ -863,6 +863,39 @@ fn bad_sweep_arguments_fail_with_one_line() {
 }
 
 #[test]
+fn figures_of_a_sweep_at_one_angle_write_every_file_and_say_where_no_curve_can_be_drawn() {
+    // A sweep's first runs may all be at one angle: no curve along ρ exists
+    // then. Fig. 14 stopped the whole command with "no data" after writing
+    // the figures before it; it now says so in its picture, as Fig. 15 does.
+    let d = dir("figures-one-angle");
+    let res = d.join("res.jsonl");
+    small_sweep(
+        &res,
+        &["--theta-c", "40", "--seeds", "2", "--particles", "40"],
+    );
+    let figs = d.join("figs");
+    let o = bin()
+        .args([
+            "figures",
+            res.to_str().unwrap(),
+            "--out",
+            figs.to_str().unwrap(),
+            "-q",
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for n in ["fig06_rho_theta", "fig11_z_rho", "fig14_pq_rho"] {
+        let png = std::fs::read(figs.join(format!("{n}.png")))
+            .unwrap_or_else(|_| panic!("{n}.png missing"));
+        assert!(png.starts_with(b"\x89PNG"), "{n}.png is not a PNG");
+        let csv = std::fs::read_to_string(figs.join(format!("{n}.csv"))).unwrap();
+        assert_eq!(csv.lines().count(), 2, "{n}.csv: one group\n{csv}");
+    }
+    assert!(figs.join("comparison.md").exists());
+}
+
+#[test]
 fn figures_of_a_small_sweep_writes_every_png_and_csv() {
     let d = dir("figures");
     let res = d.join("res.jsonl");

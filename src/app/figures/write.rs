@@ -258,17 +258,28 @@ pub(super) fn write_into(
         .collect();
     {
         let png = out.join("fig14_pq_rho.png");
-        chart(
-            &png,
-            "Fig. 14: connectivity against solid fraction",
-            ("rho", "P_q"),
-            Axes {
-                x: Some((0.2, 1.0)),
-                y: Some((0.0, 1.0)),
-            },
-            &pq,
-            &vlines,
-        )?;
+        let title = "Fig. 14: connectivity against solid fraction";
+        if pq.is_empty() {
+            // A results file with one angle group per method (a sweep's
+            // first runs) has no curve along ρ: say so, as Fig. 15 does.
+            notice(
+                &png,
+                title,
+                "no method has two angle groups in these results: no curve along rho (the CSV has the groups)",
+            )?;
+        } else {
+            chart(
+                &png,
+                title,
+                ("rho", "P_q"),
+                Axes {
+                    x: Some((0.2, 1.0)),
+                    y: Some((0.0, 1.0)),
+                },
+                &pq,
+                &vlines,
+            )?;
+        }
         let mut pooled: Vec<&Group> = gs.iter().filter(|g| g.rho.mean.is_finite()).collect();
         pooled.sort_by(|a, b| {
             a.name()
