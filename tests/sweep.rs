@@ -874,17 +874,14 @@ fn figures_of_a_sweep_at_one_angle_write_every_file_and_say_where_no_curve_can_b
         &["--theta-c", "40", "--seeds", "2", "--particles", "40"],
     );
     let figs = d.join("figs");
-    let o = bin()
-        .args([
-            "figures",
-            res.to_str().unwrap(),
-            "--out",
-            figs.to_str().unwrap(),
-            "-q",
-        ])
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (ok, err) = granrec(&[
+        "figures",
+        res.to_str().unwrap(),
+        "--out",
+        figs.to_str().unwrap(),
+        "-q",
+    ]);
+    assert!(ok, "{err}");
     for n in ["fig06_rho_theta", "fig11_z_rho", "fig14_pq_rho"] {
         let png = std::fs::read(figs.join(format!("{n}.png")))
             .unwrap_or_else(|_| panic!("{n}.png missing"));
