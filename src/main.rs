@@ -10,7 +10,9 @@ fn main() -> ExitCode {
         Err(e) => {
             use clap::error::ErrorKind;
             if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion) {
-                print!("{e}");
+                // A reader that stopped reading (`granrec --help | head`)
+                // wanted no more of it.
+                let _ = granrec::app::output::print_text(&e.to_string());
                 return ExitCode::SUCCESS;
             }
             // clap's message spans several lines; its first paragraph says

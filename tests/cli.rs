@@ -414,3 +414,48 @@ fn the_report_names_the_step_solver_that_ran() {
     assert!(line(&with(&["--scene", scene])).ends_with("nlgs (Gauss–Seidel), without CG steps"));
     assert!(line(&["--method", "ca", "--particles", "8", "--width", "8"]).is_empty());
 }
+
+/// A reader that stops reading (`granrec … | head`) must not cost the
+/// user the files the run still had to write: the table on a closed pipe
+/// is dropped, the packing is written, the exit is clean (it used to be a
+/// panic in `print!`, before the packing was written).
+#[test]
+fn a_closed_standard_output_drops_the_table_and_still_writes_the_files() {
+    let d = tmpdir("closed-stdout");
+    let packing = d.join("bed.csv");
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    let out = Command::new(env!("CARGO_BIN_EXE_granrec"))
+        .args(["--particles", "30", "--width", "8", "--packing-out"])
+        .arg(&packing)
+        .stdout(writer)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    let csv = std::fs::read_to_string(&packing).unwrap();
+    assert_eq!(
+        csv.lines().count(),
+        1 + 30 + 8,
+        "header, 30 disks, 8 substrate disks:\n{csv}"
+    );
+    // The help on a closed pipe, the same.
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    let out = Command::new(env!("CARGO_BIN_EXE_granrec"))
+        .arg("--help")
+        .stdout(writer)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        out.stderr.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}

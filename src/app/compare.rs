@@ -89,7 +89,7 @@ pub fn run(
             if to_stderr {
                 eprint!("{t}")
             } else {
-                print!("{t}")
+                crate::app::output::print_text(&t)?;
             }
         }
     }

@@ -9,6 +9,21 @@ use anyhow::{Context, Result, bail};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+/// Prints text meant for a reader (a metrics table, a profile) on standard
+/// output. A reader that stopped reading (`granrec … | head`, a closed
+/// pipe) is not an error: the rest of the text is dropped and the command
+/// goes on, so the files it still has to write are written. Any other
+/// failure to write is an error.
+pub fn print_text(text: &str) -> Result<()> {
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => {
+            Err(e).context("writing to standard output")
+        }
+        _ => Ok(()),
+    }
+}
+
 /// A set of files made whole before any of them reaches the directory
 /// `out`: they are written into a temporary directory beside it (created
 /// up front, so an unwritable place fails before any work), and moved in

@@ -80,7 +80,7 @@ pub fn run_one(args: &RunArgs) -> Result<()> {
         if table_to_stderr {
             eprint!("{t}")
         } else {
-            print!("{t}")
+            crate::app::output::print_text(&t)?;
         }
     }
     for (f, sink) in packings {
@@ -217,13 +217,16 @@ pub fn main_with(cli: Cli) -> Result<()> {
             })?;
             let p = crate::app::picture::write_all(&scene, &a.out)?;
             if !a.quiet {
-                println!("depth (d)  disks  mean displacement (d)  largest (d)  moved > 0.01 d");
+                let mut t = String::from(
+                    "depth (d)  disks  mean displacement (d)  largest (d)  moved > 0.01 d\n",
+                );
                 for b in &p.profile {
-                    println!(
-                        "{:9.0}  {:5}  {:21.4}  {:11.4}  {:14.3}",
+                    t.push_str(&format!(
+                        "{:9.0}  {:5}  {:21.4}  {:11.4}  {:14.3}\n",
                         b.depth_d, b.disks, b.mean_d, b.max_d, b.moved_fraction
-                    );
+                    ));
                 }
+                crate::app::output::print_text(&t)?;
             }
             eprintln!(
                 "granrec picture: {} files in {}",
