@@ -1,0 +1,50 @@
+#!/usr/bin/env bash
+# What the Newton solver's iteration cap (`cd.newton_max_iterations`,
+# linear solves per round; default 40) trades at small critical angles,
+# where the steps it does not solve take most of a run's time
+# (docs/bench/step-cost.md): 300 disks on 32 d, seeds 1 and 2, at 1°,
+# 2.25° and 4.5°, caps 10, 20 and 40. One metrics file per run,
+# cap<N>-t<θc>-s<seed>.json, with the run's user CPU time (s) beside it in
+# cap<N>-t<θc>-s<seed>.cpu. About 25 CPU-minutes.
+# `run.sh summary` runs nothing and prints the table from the files here.
+# Usage: docs/bench/newton-iterations/run.sh [path/to/granrec | summary]
+set -euo pipefail
+cd "$(dirname "$0")/../../.."
+out=docs/bench/newton-iterations
+if [ "${1:-}" = summary ]; then
+  exec python3 - "$out" <<'PY'
+import glob, json, re, sys
+from collections import defaultdict
+rows = defaultdict(list)
+for f in sorted(glob.glob(sys.argv[1] + "/cap*-t*-s*.json")):
+    m = re.match(r".*/cap(\d+)-t([\d.]+)-s(\d+)\.json$", f)
+    r = json.load(open(f))
+    cpu = float(open(f[:-5] + ".cpu").read())
+    rows[(float(m[2]), int(m[1]))].append((cpu, r))
+print("| θc | cap | runs | CPU (s), sum | unconverged steps | fallbacks | Newton iterations | ρ per seed |")
+print("|---|---|---|---|---|---|---|---|")
+for (t, cap) in sorted(rows):
+    v = rows[(t, cap)]
+    cd = [r["cd"] for _, r in v]
+    print(f"| {t:g} | {cap} | {len(v)} | {sum(c for c, _ in v):.1f} | "
+          f"{sum(c['unconverged_steps'] for c in cd)} | {sum(c['fallbacks'] for c in cd)} | "
+          f"{sum(c['newton_iterations'] for c in cd)} | "
+          + ", ".join(f"{r['rho']:.4f}" for _, r in v) + " |")
+PY
+fi
+bin="${1:-${CARGO_TARGET_DIR:-target}/release/granrec}"
+scene=$(mktemp --suffix=.toml)
+trap 'rm -f "$scene"' EXIT
+for cap in 10 20 40; do
+  printf '[cd]\nnewton_max_iterations = %s\n' "$cap" > "$scene"
+  for t in 1 2.25 4.5; do
+    for s in 1 2; do
+      name="$out/cap$cap-t$t-s$s"
+      [ -f "$name.json" ] && continue
+      /usr/bin/time -f %U -o "$name.cpu.tmp" "$bin" --scene "$scene" --method cd \
+        --theta-c "$t" --particles 300 --width 32 --seed "$s" -q --metrics-json "$name.json.tmp"
+      mv "$name.cpu.tmp" "$name.cpu"
+      mv "$name.json.tmp" "$name.json"
+    done
+  done
+done
