@@ -31,18 +31,18 @@ fn main() -> ExitCode {
             } else {
                 first
             };
-            eprintln!("granrec: error: {first} (see granrec --help)");
+            granrec::note!("granrec: error: {first} (see granrec --help)");
             return ExitCode::from(2);
         }
     };
     match granrec::app::cli::main_with(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) if e.is::<granrec::observe::Interrupted>() => {
-            eprintln!("granrec: interrupted; the recording was closed cleanly");
+            granrec::note!("granrec: interrupted; the recording was closed cleanly");
             ExitCode::from(130)
         }
         Err(e) => {
-            eprintln!("granrec: error: {}", format!("{e:#}").replace('\n', " "));
+            granrec::note!("granrec: error: {}", format!("{e:#}").replace('\n', " "));
             ExitCode::FAILURE
         }
     }

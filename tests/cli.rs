@@ -459,3 +459,37 @@ fn a_closed_standard_output_drops_the_table_and_still_writes_the_files() {
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+/// The same on standard error: with `--metrics-json -` the table goes to
+/// standard error, and a closed one (`granrec … 2>&1 | head` once `head`
+/// is done) used to panic in `eprint!` before the JSON and the packing were
+/// written (exit 101, both lost).
+#[test]
+fn a_closed_standard_error_drops_the_table_and_still_writes_the_results() {
+    let d = tmpdir("closed-stderr");
+    let packing = d.join("bed.csv");
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    let out = Command::new(env!("CARGO_BIN_EXE_granrec"))
+        .args(["--particles", "30", "--width", "8", "--metrics-json", "-"])
+        .arg("--packing-out")
+        .arg(&packing)
+        .stderr(writer)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "exit {:?}", out.status);
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(json["particles"], 30);
+    let csv = std::fs::read_to_string(&packing).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 30 + 8, "{csv}");
+    // An error message on a closed standard error: still the error's exit
+    // code, not a panic's (101).
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    let out = Command::new(env!("CARGO_BIN_EXE_granrec"))
+        .args(["--particles", "0"])
+        .stderr(writer)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+}

@@ -72,7 +72,7 @@ pub fn run(
         let out = deposition::run(&s, &mut obs);
         let rec = obs.0;
         if let Some(e) = rec.error() {
-            eprintln!("granrec: warning: recording: {e}");
+            crate::note!("granrec: warning: recording: {e}");
         }
         let logged = rec.finish()?;
         let out = report::Report {
@@ -87,7 +87,7 @@ pub fn run(
         for (s, out) in &runs {
             let t = report::table(s, out);
             if to_stderr {
-                eprint!("{t}")
+                crate::app::output::note_text(&t)
             } else {
                 crate::app::output::print_text(&t)?;
             }

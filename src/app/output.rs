@@ -24,6 +24,25 @@ pub fn print_text(text: &str) -> Result<()> {
     }
 }
 
+/// Writes a note for the user (a warning, a progress line, the table when
+/// standard output carries data, an error message) on standard error.
+/// A standard error that cannot be written (a closed pipe: `granrec … 2>&1
+/// | head`) loses the note, never the command: unlike `eprintln!`, which
+/// panics there before the command's files are written.
+pub fn note_text(text: &str) {
+    let mut err = std::io::stderr().lock();
+    let _ = err.write_all(text.as_bytes()).and_then(|()| err.flush());
+}
+
+/// `eprintln!` through [`note_text`]: a line on standard error that cannot
+/// panic.
+#[macro_export]
+macro_rules! note {
+    ($($arg:tt)*) => {
+        $crate::app::output::note_text(&format!("{}\n", format_args!($($arg)*)))
+    };
+}
+
 /// A set of files made whole before any of them reaches the directory
 /// `out`: they are written into a temporary directory beside it (created
 /// up front, so an unwritable place fails before any work), and moved in

@@ -172,7 +172,7 @@ pub struct Report {
 }
 
 fn progress(msg: &str) {
-    eprintln!("granrec bench: {msg}");
+    crate::note!("granrec bench: {msg}");
 }
 
 fn write_file(path: &Path, csv: Csv) -> Result<()> {
