@@ -1,11 +1,15 @@
 #!/usr/bin/env bash
 # What the Newton solver's iteration cap (`cd.newton_max_iterations`,
-# linear solves per round; default 40) trades at small critical angles,
-# where the steps it does not solve take most of a run's time
+# linear solves per round; default 40) trades. Small beds at small critical
+# angles, where the steps it does not solve take most of a run's time
 # (docs/bench/step-cost.md): 300 disks on 32 d, seeds 1 and 2, at 1°,
-# 2.25° and 4.5°, caps 10, 20 and 40. One metrics file per run,
-# cap<N>-t<θc>-s<seed>.json, with the run's user CPU time (s) beside it in
-# cap<N>-t<θc>-s<seed>.cpu. About 25 CPU-minutes.
+# 2.25° and 4.5°, caps 10, 20, 40 and 120. The paper's size: 1000 disks on
+# 32 d, seed 0, at 9°, 45° and 6.75°, caps 40 and 120 (files n1000-…).
+# One metrics file per run, [n1000-]cap<N>-t<θc>-s<seed>.json, with the
+# run's user CPU time (s) beside it in the .cpu file of the same name.
+# The runs are made one at a time, in the order of the loops; a file
+# already there is not made again. About 25 CPU-minutes for the small beds
+# at caps 10–40; more than an hour in all.
 # `run.sh summary` runs nothing and prints the table from the files here.
 # Usage: docs/bench/newton-iterations/run.sh [path/to/granrec | summary]
 set -euo pipefail
@@ -16,17 +20,17 @@ if [ "${1:-}" = summary ]; then
 import glob, json, re, sys
 from collections import defaultdict
 rows = defaultdict(list)
-for f in sorted(glob.glob(sys.argv[1] + "/cap*-t*-s*.json")):
-    m = re.match(r".*/cap(\d+)-t([\d.]+)-s(\d+)\.json$", f)
+for f in sorted(glob.glob(sys.argv[1] + "/*cap*-t*-s*.json")):
+    m = re.match(r".*/(n1000-)?cap(\d+)-t([\d.]+)-s(\d+)\.json$", f)
     r = json.load(open(f))
     cpu = float(open(f[:-5] + ".cpu").read())
-    rows[(float(m[2]), int(m[1]))].append((cpu, r))
-print("| θc | cap | runs | CPU (s), sum | unconverged steps | fallbacks | Newton iterations | ρ per seed |")
-print("|---|---|---|---|---|---|---|---|")
-for (t, cap) in sorted(rows):
-    v = rows[(t, cap)]
+    rows[(r["particles"], float(m[3]), int(m[2]))].append((cpu, r))
+print("| disks | θc | cap | runs | CPU (s), sum | unconverged steps | fallbacks | Newton iterations | ρ per seed |")
+print("|---|---|---|---|---|---|---|---|---|")
+for (n, t, cap) in sorted(rows):
+    v = rows[(n, t, cap)]
     cd = [r["cd"] for _, r in v]
-    print(f"| {t:g} | {cap} | {len(v)} | {sum(c for c, _ in v):.1f} | "
+    print(f"| {n} | {t:g} | {cap} | {len(v)} | {sum(c for c, _ in v):.1f} | "
           f"{sum(c['unconverged_steps'] for c in cd)} | {sum(c['fallbacks'] for c in cd)} | "
           f"{sum(c['newton_iterations'] for c in cd)} | "
           + ", ".join(f"{r['rho']:.4f}" for _, r in v) + " |")
@@ -35,7 +39,7 @@ fi
 bin="${1:-${CARGO_TARGET_DIR:-target}/release/granrec}"
 scene=$(mktemp --suffix=.toml)
 trap 'rm -f "$scene"' EXIT
-for cap in 10 20 40; do
+for cap in 10 20 40 120; do
   printf '[cd]\nnewton_max_iterations = %s\n' "$cap" > "$scene"
   for t in 1 2.25 4.5; do
     for s in 1 2; do
@@ -46,5 +50,16 @@ for cap in 10 20 40; do
       mv "$name.cpu.tmp" "$name.cpu"
       mv "$name.json.tmp" "$name.json"
     done
+  done
+done
+for t in 9 45 6.75; do
+  for cap in 40 120; do
+    printf '[cd]\nnewton_max_iterations = %s\n' "$cap" > "$scene"
+    name="$out/n1000-cap$cap-t$t-s0"
+    [ -f "$name.json" ] && continue
+    /usr/bin/time -f %U -o "$name.cpu.tmp" "$bin" --scene "$scene" --method cd \
+      --theta-c "$t" --particles 1000 --width 32 --seed 0 -q --metrics-json "$name.json.tmp"
+    mv "$name.cpu.tmp" "$name.cpu"
+    mv "$name.json.tmp" "$name.json"
   done
 done
