@@ -31,18 +31,25 @@ fn main() -> ExitCode {
             } else {
                 first
             };
-            granrec::note!("granrec: error: {first} (see granrec --help)");
+            granrec::app::output::note_text(&format!(
+                "granrec: error: {first} (see granrec --help)\n"
+            ));
             return ExitCode::from(2);
         }
     };
     match granrec::app::cli::main_with(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) if e.is::<granrec::observe::Interrupted>() => {
-            granrec::note!("granrec: interrupted; the recording was closed cleanly");
+            granrec::app::output::note_text(
+                "granrec: interrupted; the recording was closed cleanly\n",
+            );
             ExitCode::from(130)
         }
         Err(e) => {
-            granrec::note!("granrec: error: {}", format!("{e:#}").replace('\n', " "));
+            granrec::app::output::note_text(&format!(
+                "granrec: error: {}\n",
+                format!("{e:#}").replace('\n', " ")
+            ));
             ExitCode::FAILURE
         }
     }

@@ -72,7 +72,7 @@ pub fn run(
         let out = deposition::run(&s, &mut obs);
         let rec = obs.0;
         if let Some(e) = rec.error() {
-            crate::note!("granrec: warning: recording: {e}");
+            crate::app::output::note!("granrec: warning: recording: {e}");
         }
         let logged = rec.finish()?;
         let out = report::Report {

@@ -36,12 +36,12 @@ pub fn note_text(text: &str) {
 
 /// `eprintln!` through [`note_text`]: a line on standard error that cannot
 /// panic.
-#[macro_export]
 macro_rules! note {
     ($($arg:tt)*) => {
         $crate::app::output::note_text(&format!("{}\n", format_args!($($arg)*)))
     };
 }
+pub(crate) use note;
 
 /// A set of files made whole before any of them reaches the directory
 /// `out`: they are written into a temporary directory beside it (created

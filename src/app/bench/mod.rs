@@ -172,7 +172,7 @@ pub struct Report {
 }
 
 fn progress(msg: &str) {
-    crate::note!("granrec bench: {msg}");
+    crate::app::output::note!("granrec bench: {msg}");
 }
 
 fn write_file(path: &Path, csv: Csv) -> Result<()> {

@@ -148,7 +148,7 @@ fn run_recorded(
     let out = deposition::run_on(scene, input, &mut obs);
     let rec = obs.0;
     if let Some(e) = rec.error() {
-        crate::note!("granrec: warning: recording: {e}");
+        crate::app::output::note!("granrec: warning: recording: {e}");
     }
     let logged = rec.finish()?;
     let out = out.map(|run| report::Report {
@@ -157,7 +157,7 @@ fn run_recorded(
     });
     if let (Some(p), Ok(_)) = (&args.record.save, &out) {
         let size = std::fs::metadata(p).map(|m| m.len()).unwrap_or(0);
-        crate::note!(
+        crate::app::output::note!(
             "granrec: recorded {} particles, {} steps, {} sweeps to {} ({:.1} MB)",
             logged.particles,
             logged.steps,
@@ -179,7 +179,7 @@ fn save_curves(results: &[std::path::PathBuf], p: &std::path::Path) -> Result<()
     crate::app::figures::log_curves(&crate::app::figures::groups(results)?, &rec)?;
     rec.flush_blocking()
         .map_err(|e| anyhow::anyhow!("flushing {}: {e}", p.display()))?;
-    crate::note!("granrec figures: curves saved to {}", p.display());
+    crate::app::output::note!("granrec figures: curves saved to {}", p.display());
     Ok(())
 }
 
@@ -197,7 +197,7 @@ pub fn main_with(cli: Cli) -> Result<()> {
                 &a.out,
                 crate::app::progress::wanted(a.quiet),
             )?;
-            crate::note!(
+            crate::app::output::note!(
                 "granrec figures: {} files in {}",
                 files.len(),
                 a.out.display()
@@ -228,7 +228,7 @@ pub fn main_with(cli: Cli) -> Result<()> {
                 }
                 crate::app::output::print_text(&t)?;
             }
-            crate::note!(
+            crate::app::output::note!(
                 "granrec picture: {} files in {}",
                 p.written.len(),
                 a.out.display()
@@ -249,7 +249,7 @@ pub fn main_with(cli: Cli) -> Result<()> {
                 &a.out,
                 crate::app::progress::wanted(a.quiet),
             )?;
-            crate::note!(
+            crate::app::output::note!(
                 "granrec bench --solvers: {} and {}",
                 files[0].display(),
                 files[1].display()
@@ -268,7 +268,7 @@ pub fn main_with(cli: Cli) -> Result<()> {
                 &a.out,
                 crate::app::progress::wanted(a.quiet),
             )?;
-            crate::note!(
+            crate::app::output::note!(
                 "granrec bench: {} files in {}",
                 r.files.len(),
                 a.out.display()
@@ -300,12 +300,12 @@ pub fn main_with(cli: Cli) -> Result<()> {
         Some(Command::Merge(a)) => {
             let r = crate::app::sweep::merge(&a.inputs, &a.out)?;
             for p in &r.torn {
-                crate::note!(
+                crate::app::output::note!(
                     "granrec merge: left out the incomplete last line of {}",
                     p.display()
                 );
             }
-            crate::note!(
+            crate::app::output::note!(
                 "granrec merge: {} runs into {}{}",
                 r.runs,
                 a.out.display(),
@@ -328,18 +328,18 @@ fn run_sweep(a: &SweepArgs) -> Result<()> {
     let report =
         pool.install(|| crate::app::sweep::run_sweep(&jobs, &a.out, !a.quiet, None, a.statics))?;
     if let Some((line, bytes)) = report.cut {
-        crate::note!(
+        crate::app::output::note!(
             "granrec sweep: cut the incomplete last line {line} ({bytes} bytes) of {}, left by an interrupted run",
             a.out.display()
         );
     }
     if let Some(line) = report.terminated {
-        crate::note!(
+        crate::app::output::note!(
             "granrec sweep: the last run of {} (line {line}) had no final newline: kept, newline added",
             a.out.display()
         );
     }
-    crate::note!(
+    crate::app::output::note!(
         "granrec sweep: {} runs, {} already in {}, {} run now{}{}",
         report.total,
         report.skipped,
