@@ -415,6 +415,14 @@ fn the_report_names_the_step_solver_that_ran() {
     assert!(line(&["--method", "ca", "--particles", "8", "--width", "8"]).is_empty());
 }
 
+/// The writing end of a pipe whose reader is gone: a reader that stopped
+/// reading (`granrec … | head` once `head` is done).
+fn closed_pipe() -> std::io::PipeWriter {
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    writer
+}
+
 /// A reader that stops reading (`granrec … | head`) must not cost the
 /// user the files the run still had to write: the table on a closed pipe
 /// is dropped, the packing is written, the exit is clean (it used to be a
@@ -423,12 +431,10 @@ fn the_report_names_the_step_solver_that_ran() {
 fn a_closed_standard_output_drops_the_table_and_still_writes_the_files() {
     let d = tmpdir("closed-stdout");
     let packing = d.join("bed.csv");
-    let (reader, writer) = std::io::pipe().unwrap();
-    drop(reader);
     let out = Command::new(env!("CARGO_BIN_EXE_granrec"))
         .args(["--particles", "30", "--width", "8", "--packing-out"])
         .arg(&packing)
-        .stdout(writer)
+        .stdout(closed_pipe())
         .output()
         .unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
@@ -441,11 +447,9 @@ fn a_closed_standard_output_drops_the_table_and_still_writes_the_files() {
         "header, 30 disks, 8 substrate disks:\n{csv}"
     );
     // The help on a closed pipe, the same.
-    let (reader, writer) = std::io::pipe().unwrap();
-    drop(reader);
     let out = Command::new(env!("CARGO_BIN_EXE_granrec"))
         .arg("--help")
-        .stdout(writer)
+        .stdout(closed_pipe())
         .output()
         .unwrap();
     assert!(
@@ -468,13 +472,11 @@ fn a_closed_standard_output_drops_the_table_and_still_writes_the_files() {
 fn a_closed_standard_error_drops_the_table_and_still_writes_the_results() {
     let d = tmpdir("closed-stderr");
     let packing = d.join("bed.csv");
-    let (reader, writer) = std::io::pipe().unwrap();
-    drop(reader);
     let out = Command::new(env!("CARGO_BIN_EXE_granrec"))
         .args(["--particles", "30", "--width", "8", "--metrics-json", "-"])
         .arg("--packing-out")
         .arg(&packing)
-        .stderr(writer)
+        .stderr(closed_pipe())
         .output()
         .unwrap();
     assert!(out.status.success(), "exit {:?}", out.status);
@@ -484,11 +486,9 @@ fn a_closed_standard_error_drops_the_table_and_still_writes_the_results() {
     assert_eq!(csv.lines().count(), 1 + 30 + 8, "{csv}");
     // An error message on a closed standard error: still the error's exit
     // code, not a panic's (101).
-    let (reader, writer) = std::io::pipe().unwrap();
-    drop(reader);
     let out = Command::new(env!("CARGO_BIN_EXE_granrec"))
         .args(["--particles", "0"])
-        .stderr(writer)
+        .stderr(closed_pipe())
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(1));
