@@ -77,6 +77,7 @@ const NEWTON: &str = r#"solver = "newton"
 law_tolerance = 1e-7
 regularization = 1e-8
 newton_max_iterations = 40
+newton_first_round = 40
 split = true
 projection_direct = false
 "#;

@@ -308,6 +308,99 @@ fn a_cd_run_of_granrec_0_1_is_refused_and_a_ca_run_is_kept() {
 }
 
 #[test]
+fn a_sweep_refuses_to_resume_cd_runs_of_another_minor_version_but_figures_read_them() {
+    // CD's defaults change between minor versions (0.4: the first round of
+    // the Newton solver), and a key leaves defaults out: a 0.3 CD run has
+    // this version's key. A CD sweep into its file would take it for done,
+    // or mix the two, so it is refused, and the file left as it is;
+    // `figures` still reads it, and a CA run of 0.3 resumes as done.
+    let d = dir("other-minor");
+    let ca = d.join("ca.jsonl");
+    small_sweep(&ca, &["--seeds", "1", "--theta-c", "40"]);
+    let cd = d.join("cd.jsonl");
+    let cd_runs = [
+        "--seeds",
+        "1",
+        "--theta-c",
+        "90",
+        "--particles",
+        "40",
+        "--methods",
+        "ca,cd",
+    ];
+    small_sweep(&cd, &cd_runs);
+    let version = format!("\"granrec_version\":\"{}\"", env!("CARGO_PKG_VERSION"));
+    let (major, minor) = {
+        let mut v = env!("CARGO_PKG_VERSION").split('.');
+        let major: u32 = v.next().unwrap().parse().unwrap();
+        (major, v.next().unwrap().parse::<u32>().unwrap())
+    };
+    assert!(minor >= 2, "no older minor version to stand for");
+    let old = format!("{major}.{}.0", minor - 1);
+    for p in [&ca, &cd] {
+        let text = std::fs::read_to_string(p).unwrap();
+        assert!(text.contains(&version), "{text}");
+        let text = text.replace(&version, &format!("\"granrec_version\":\"{old}\""));
+        std::fs::write(p, text).unwrap();
+    }
+    let before = std::fs::read(&ca).unwrap();
+    small_sweep(&ca, &["--seeds", "1", "--theta-c", "40"]);
+    assert_eq!(
+        std::fs::read(&ca).unwrap(),
+        before,
+        "the CA run was run again"
+    );
+    let bytes = std::fs::read(&cd).unwrap();
+    let listing = names(&d);
+    let cd_s = cd.to_str().unwrap();
+    let resume: Vec<&str> = SMALL
+        .iter()
+        .chain(&cd_runs)
+        .chain(&["--out", cd_s])
+        .copied()
+        .collect();
+    let err = refused(&resume, &format!("line 2: a cd run of granrec {old}"));
+    assert!(err.contains("new") && err.contains("cd.jsonl"), "{err}");
+    assert_eq!(
+        std::fs::read(&cd).unwrap(),
+        bytes,
+        "the sweep changed the file"
+    );
+    assert_eq!(names(&d), listing, "the sweep wrote something");
+    // Nor does a CD sweep of another scene mix its runs with it; a CA sweep
+    // appends.
+    let other: Vec<&str> = SMALL
+        .iter()
+        .chain(&[
+            "--seeds",
+            "1",
+            "--theta-c",
+            "80",
+            "--particles",
+            "40",
+            "--methods",
+            "cd",
+        ])
+        .chain(&["--out", cd_s])
+        .copied()
+        .collect();
+    refused(&other, &format!("line 2: a cd run of granrec {old}"));
+    assert_eq!(
+        std::fs::read(&cd).unwrap(),
+        bytes,
+        "the sweep changed the file"
+    );
+    small_sweep(
+        &cd,
+        &["--seeds", "1", "--theta-c", "80", "--particles", "40"],
+    );
+    assert_eq!(std::fs::read_to_string(&cd).unwrap().lines().count(), 3);
+    let figs = d.join("figs");
+    let (ok, err) = granrec(&["figures", "-q", "--out", figs.to_str().unwrap(), cd_s]);
+    assert!(ok, "figures refused the file: {err}");
+}
+
+#[test]
 fn a_corrupt_line_in_the_middle_is_reported_and_nothing_is_cut() {
     let d = dir("corrupt");
     let p = d.join("res.jsonl");

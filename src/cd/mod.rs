@@ -125,8 +125,12 @@ pub struct CdParams {
     /// Newton: regularisation ε of the factorized Delassus matrix, relative
     /// to a disk's own `W_nn / 2`; refinement removes its bias.
     pub regularization: f64,
-    /// Newton: status updates per step before the fallback to Gauss–Seidel.
+    /// Newton: linear solves per round, and in the first round
+    /// (`newton_first_round`, 240: a tall bed's step whose statuses change
+    /// one at a time needs more than 40; docs/physics.md, "A longer first
+    /// round").
     pub newton_max_iterations: u32,
+    pub newton_first_round: u32,
     /// Newton: rows in which a step's linear system may differ from the one
     /// last factorized (statuses changed, bodies moved, contacts new or
     /// gone) before it is factorized anew; below, the factor is corrected
@@ -230,6 +234,7 @@ impl CdParams {
             law_tolerance: c.law_tolerance,
             regularization: c.regularization,
             newton_max_iterations: c.newton_max_iterations as u32,
+            newton_first_round: c.newton_first_round as u32,
             newton_dirty_max: 24,
             newton_gs_rounds: 3,
             newton_gs_sweeps: 20,

@@ -217,6 +217,13 @@ pub struct CdSpec {
     /// statuses (three rounds, then the fallback).
     #[serde(skip_serializing_if = "is_default_newton_max_iterations")]
     pub newton_max_iterations: i64,
+    /// Newton: linear solves of the first round (docs/physics.md, "A longer
+    /// first round"): a whole step whose statuses change one at a time
+    /// needs more than one round's 40 in a tall bed, and the rounds after
+    /// it start again from Gauss–Seidel's statuses. Equal to
+    /// `newton_max_iterations`, every round has the same cap (granrec 0.3).
+    #[serde(skip_serializing_if = "is_default_newton_first_round")]
+    pub newton_first_round: i64,
     /// Newton: solve a step on its moving part with the bed at rest held
     /// fixed, and correct the bed's impulses to carry it, before the whole
     /// step is solved (docs/physics.md, "The split at the bed at rest").
@@ -242,6 +249,7 @@ fn is_true(b: &bool) -> bool {
 const DEFAULT_LAW_TOLERANCE: f64 = 1e-7;
 const DEFAULT_REGULARIZATION: f64 = 1e-8;
 const DEFAULT_NEWTON_MAX_ITERATIONS: i64 = 40;
+const DEFAULT_NEWTON_FIRST_ROUND: i64 = 240;
 fn is_newton(s: &SolverKind) -> bool {
     *s == SolverKind::Newton
 }
@@ -253,6 +261,9 @@ fn is_default_regularization(x: &f64) -> bool {
 }
 fn is_default_newton_max_iterations(x: &i64) -> bool {
     *x == DEFAULT_NEWTON_MAX_ITERATIONS
+}
+fn is_default_newton_first_round(x: &i64) -> bool {
+    *x == DEFAULT_NEWTON_FIRST_ROUND
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -329,6 +340,7 @@ impl Default for CdSpec {
             law_tolerance: DEFAULT_LAW_TOLERANCE,
             regularization: DEFAULT_REGULARIZATION,
             newton_max_iterations: DEFAULT_NEWTON_MAX_ITERATIONS,
+            newton_first_round: DEFAULT_NEWTON_FIRST_ROUND,
             split: true,
             projection_direct: None,
         }

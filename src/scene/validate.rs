@@ -207,6 +207,12 @@ impl Scene {
             "in [1, 1e4]",
             c.newton_max_iterations,
         )?;
+        check(
+            (1..=10_000).contains(&c.newton_first_round),
+            "cd.newton_first_round",
+            "in [1, 1e4]",
+            c.newton_first_round,
+        )?;
         Ok(())
     }
 

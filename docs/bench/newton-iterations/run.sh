@@ -5,7 +5,11 @@
 # (docs/bench/step-cost.md): 300 disks on 32 d, seeds 1 and 2, at 1°,
 # 2.25° and 4.5°, caps 10, 20, 40 and 120. The paper's size: 1000 disks on
 # 32 d, seed 0, at 9°, 45° and 6.75°, caps 40 and 120 (files n1000-…).
-# One metrics file per run, [n1000-]cap<N>-t<θc>-s<seed>.json, with the
+# Each cap N holds in every round (`newton_first_round = N`), as in granrec
+# 0.3. Then the default since 0.4, a first round of 120 and 40 in the
+# rounds after it (files first120-…), on the 300-disk beds at 1° and the
+# 1000-disk ones.
+# One metrics file per run, [first120-][n1000-]cap<N>-t<θc>-s<seed>.json, with the
 # run's user CPU time (s) beside it in the .cpu file of the same name.
 # The runs are made one at a time, in the order of the loops; a file
 # already there is not made again. About 25 CPU-minutes for the small beds
@@ -21,16 +25,17 @@ import glob, json, re, sys
 from collections import defaultdict
 rows = defaultdict(list)
 for f in sorted(glob.glob(sys.argv[1] + "/*cap*-t*-s*.json")):
-    m = re.match(r".*/(n1000-)?cap(\d+)-t([\d.]+)-s(\d+)\.json$", f)
+    m = re.match(r".*/(first(\d+)-)?(n1000-)?cap(\d+)-t([\d.]+)-s(\d+)\.json$", f)
     r = json.load(open(f))
     cpu = float(open(f[:-5] + ".cpu").read())
-    rows[(r["particles"], float(m[3]), int(m[2]))].append((cpu, r))
-print("| disks | θc | cap | runs | CPU (s), sum | unconverged steps | fallbacks | Newton iterations | ρ per seed |")
-print("|---|---|---|---|---|---|---|---|---|")
-for (n, t, cap) in sorted(rows):
-    v = rows[(n, t, cap)]
+    cap = int(m[4])
+    rows[(r["particles"], float(m[5]), cap, int(m[2] or cap))].append((cpu, r))
+print("| disks | θc | cap | first round | runs | CPU (s), sum | unconverged steps | fallbacks | Newton iterations | ρ per seed |")
+print("|---|---|---|---|---|---|---|---|---|---|")
+for (n, t, cap, first) in sorted(rows):
+    v = rows[(n, t, cap, first)]
     cd = [r["cd"] for _, r in v]
-    print(f"| {n} | {t:g} | {cap} | {len(v)} | {sum(c for c, _ in v):.1f} | "
+    print(f"| {n} | {t:g} | {cap} | {first} | {len(v)} | {sum(c for c, _ in v):.1f} | "
           f"{sum(c['unconverged_steps'] for c in cd)} | {sum(c['fallbacks'] for c in cd)} | "
           f"{sum(c['newton_iterations'] for c in cd)} | "
           + ", ".join(f"{r['rho']:.4f}" for _, r in v) + " |")
@@ -40,7 +45,7 @@ bin="${1:-${CARGO_TARGET_DIR:-target}/release/granrec}"
 scene=$(mktemp --suffix=.toml)
 trap 'rm -f "$scene"' EXIT
 for cap in 10 20 40 120; do
-  printf '[cd]\nnewton_max_iterations = %s\n' "$cap" > "$scene"
+  printf '[cd]\nnewton_max_iterations = %s\nnewton_first_round = %s\n' "$cap" "$cap" > "$scene"
   for t in 1 2.25 4.5; do
     for s in 1 2; do
       name="$out/cap$cap-t$t-s$s"
@@ -54,7 +59,7 @@ for cap in 10 20 40 120; do
 done
 for t in 9 45 6.75; do
   for cap in 40 120; do
-    printf '[cd]\nnewton_max_iterations = %s\n' "$cap" > "$scene"
+    printf '[cd]\nnewton_max_iterations = %s\nnewton_first_round = %s\n' "$cap" "$cap" > "$scene"
     name="$out/n1000-cap$cap-t$t-s0"
     [ -f "$name.json" ] && continue
     /usr/bin/time -f %U -o "$name.cpu.tmp" "$bin" --scene "$scene" --method cd \
@@ -63,3 +68,14 @@ for t in 9 45 6.75; do
     mv "$name.json.tmp" "$name.json"
   done
 done
+# The default since 0.4: 40 per round, 120 in the first.
+printf '[cd]\nnewton_max_iterations = 40\nnewton_first_round = 120\n' > "$scene"
+run() { # name, θc, disks, seed
+  [ -f "$1.json" ] && return
+  /usr/bin/time -f %U -o "$1.cpu.tmp" "$bin" --scene "$scene" --method cd \
+    --theta-c "$2" --particles "$3" --width 32 --seed "$4" -q --metrics-json "$1.json.tmp"
+  mv "$1.cpu.tmp" "$1.cpu"
+  mv "$1.json.tmp" "$1.json"
+}
+for s in 1 2; do run "$out/first120-cap40-t1-s$s" 1 300 "$s"; done
+for t in 9 45 6.75; do run "$out/first120-n1000-cap40-t$t-s0" "$t" 1000 0; done

@@ -77,6 +77,29 @@ pub(super) fn stale_default(v: &Value) -> Option<String> {
     })
 }
 
+/// Why a sweep with CD runs cannot append to a file holding this record,
+/// or `None`: a run of contact dynamics (`cd`, `ca-relax`) by another minor
+/// version of granrec. CD's defaults change between minor versions (0.2:
+/// the Newton solver; 0.3: the projection's rules; 0.4: a first round of
+/// 240 linear solves), and a key leaves defaults out, so an old run of a
+/// scene has this version's key: resumed, the sweep would take it for done,
+/// and the file would mix the two versions' CD runs. Such a record is still
+/// read as what it is (`figures`, `merge`), and a sweep of CA runs alone
+/// still appends to its file.
+pub(super) fn other_cd_version(v: &Value) -> Option<String> {
+    let version = v["granrec_version"].as_str()?;
+    let method = v["scene"]["method"].as_str().unwrap_or("ca");
+    let minor = |x: &str| x.split('.').take(2).collect::<Vec<_>>().join(".");
+    let ours = env!("CARGO_PKG_VERSION");
+    (method != "ca" && minor(version) != minor(ours)).then(|| {
+        format!(
+            "a {method} run of granrec {version}, whose CD defaults differ from {ours}'s: this \
+             sweep's CD runs would be mixed with it or take it for done; sweep them into a new \
+             results file"
+        )
+    })
+}
+
 /// Reads a results file. Every complete line must be a granrec run record:
 /// anything else (another program's file, a corrupt line anywhere) is an
 /// error naming the file and the line, and the file is not touched. A last

@@ -236,7 +236,12 @@ impl Solver {
                 out.cg_solves += self.cg.0;
                 out.cg_iterations += self.cg.1;
             }
-            let rep = self.newton_solve(|it| obs.cd_newton_iteration(step, it));
+            let cap = if round == 0 {
+                self.params.newton_first_round
+            } else {
+                self.params.newton_max_iterations
+            };
+            let rep = self.newton_solve(cap, |it| obs.cd_newton_iteration(step, it));
             out.newton_iterations += rep.iterations;
             out.factorizations += rep.factorizations;
             out.factor_solves += rep.factor_solves;
@@ -291,11 +296,16 @@ impl Solver {
         (sweeps, residual, law_residual <= tol)
     }
 
-    /// Solves the step from the warm start: `vf`, `wf` hold the free
+    /// Solves the step from the warm start, in at most `cap` linear solves:
+    /// `vf`, `wf` hold the free
     /// velocities, the contacts their warm impulses. On success the
     /// solver's velocities, impulses and statuses are the solution; on
     /// failure they are left for the fallback to reset.
-    pub(super) fn newton_solve<F: FnMut(&NewtonIteration)>(&mut self, mut each: F) -> NewtonReport {
+    pub(super) fn newton_solve<F: FnMut(&NewtonIteration)>(
+        &mut self,
+        cap: u32,
+        mut each: F,
+    ) -> NewtonReport {
         let mut rep = NewtonReport::default();
         let gdt = self.params.gravity * self.params.dt;
         let p = self.params.impulse_scale;
@@ -320,7 +330,7 @@ impl Solver {
         let mut settled = false;
         let mut stalled = false;
         nw.released = None;
-        for it in 1..=self.params.newton_max_iterations {
+        for it in 1..=cap {
             rep.iterations = it;
             let Ok(step) = nw.eqp_step(&law, &solve, &mut rep) else {
                 break;

@@ -2,29 +2,41 @@
 //! new factors, and its sparse row and column operators against the matrix.
 
 use super::{Newton, Row, SolveParams};
-use crate::cd::{NewtonReport, Solver};
+use crate::cd::{NewtonReport, Snapshot, Solver, StepStats};
 use crate::scene::{Method, Scene, SubstrateKind};
 use crate::world::bed::Bed;
 
 /// A triangular pile on the floor (rows of 8, 7, 6 disks in contact),
 /// and the Newton workspace of its first step, factorized.
 fn pile() -> (Solver, Newton) {
+    pile_at(40.0)
+}
+
+/// [`pile`] at critical angle `theta_c` (degrees).
+fn pile_at(theta_c: f64) -> (Solver, Newton) {
+    let h = 3f64.sqrt() / 2.0;
+    let mut at = Vec::new();
+    for (row, n) in [8, 7, 6].into_iter().enumerate() {
+        for i in 0..n {
+            at.push((1.0 + i as f64 + 0.5 * row as f64, 0.5 + h * row as f64));
+        }
+    }
+    first_step(theta_c, &at)
+}
+
+/// The first step of disks at `at` (in diameters) on the floor, 12 d wide,
+/// at critical angle `theta_c` (degrees), and its Newton workspace,
+/// factorized.
+fn first_step(theta_c: f64, at: &[(f64, f64)]) -> (Solver, Newton) {
     let mut s = Scene::default();
     s.method = Method::Cd;
-    s.theta_c_deg = 40.0;
+    s.theta_c_deg = theta_c;
     s.substrate.kind = SubstrateKind::Floor;
     s.box_.width_d = 12.0;
     let d = s.diameter();
     let mut bed = Bed::new(&s);
-    let h = 3f64.sqrt() / 2.0;
-    for (row, n) in [8, 7, 6].into_iter().enumerate() {
-        for i in 0..n {
-            let x = 1.0 + i as f64 + 0.5 * row as f64;
-            bed.push(
-                glam::DVec2::new(x * d, (0.5 + h * row as f64) * d),
-                s.radius(),
-            );
-        }
+    for &(x, y) in at {
+        bed.push(glam::DVec2::new(x * d, y * d), s.radius());
     }
     let mut solver = Solver::new(&s, &bed);
     solver.sync_bodies(&bed);
@@ -329,4 +341,63 @@ fn a_corrected_factor_with_bound_rows_solves_what_a_new_factor_solves() {
     assert_eq!(direct.len(), n);
     let r = residual(&mut nw, &direct, &b);
     assert!(r <= 1e-9 * bn, "new factor: residual {r}");
+}
+
+/// The first step of a column of 12 disks on the floor, leaning 2° from
+/// the vertical, at θc = 1°: every contact needs a rolling torque the law
+/// does not allow, so the column folds, its rolling rows at their bounds.
+/// Solved whole by `newton_whole`, releasing one row per solve, with a
+/// first round of `first` linear solves and `later` in the rounds after it,
+/// no fallback: (converged, Newton iterations, Gauss–Seidel sweeps, law
+/// residual in g·dt, velocities).
+fn whole_step(first: u32, later: u32) -> (bool, u32, u32, f64, Vec<[f64; 3]>) {
+    let lean = 2f64.to_radians();
+    let at: Vec<(f64, f64)> = (0..12)
+        .map(|i| (6.0 + i as f64 * lean.sin(), 0.5 + i as f64 * lean.cos()))
+        .collect();
+    let (mut s, _) = first_step(1.0, &at);
+    s.params.newton_first_round = first;
+    s.params.newton_max_iterations = later;
+    s.params.newton_gs_fallback = false;
+    // One release per solve from the first: as many solves as rows to move.
+    s.params.newton_single_release_after = 0;
+    let radius = vec![Scene::default().radius(); s.v.len()];
+    let mut warm = Snapshot::default();
+    warm.take(0.0, &s.v, &s.omega, &s.contacts);
+    let mut out = StepStats::default();
+    let (_, _, converged) = s.newton_whole(&radius, &mut (), &mut out, &warm);
+    let gdt = s.params.gravity * s.params.dt;
+    let v = (0..s.v.len())
+        .map(|i| [s.v[i].x, s.v[i].y, s.omega[i]])
+        .collect();
+    (
+        converged,
+        out.newton_iterations,
+        out.sweeps,
+        s.law_residual() / gdt,
+        v,
+    )
+}
+
+/// The first round has a cap of its own (`newton_first_round`): a step
+/// whose statuses need `n` linear solves is solved in the first round when
+/// it allows `n`, with no Gauss–Seidel round, to the very state a long cap
+/// in every round gives; allowed `n − 1`, the first round stops short and
+/// a Gauss–Seidel round follows.
+#[test]
+fn the_first_round_has_a_cap_of_its_own() {
+    let (ok, n, sweeps, residual, v) = whole_step(1000, 1000);
+    assert!(ok && sweeps == 0, "not solved in one round");
+    assert!(residual <= 1e-7, "law residual {residual} g·dt");
+    assert!(n >= 8, "{n} solves: not a step that needs a long round");
+    let (ok2, n2, sweeps2, _, v2) = whole_step(n, 1);
+    assert!(ok2, "not solved with a first round of {n}");
+    assert_eq!((n2, sweeps2), (n, 0));
+    assert_eq!(v2, v, "another state than the long cap's");
+    let (_, n3, sweeps3, _, _) = whole_step(n - 1, 1);
+    assert!(
+        sweeps3 > 0,
+        "no Gauss–Seidel round after a first round cut short"
+    );
+    assert!(n3 > n - 1, "the rounds after the first had no solve");
 }
