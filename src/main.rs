@@ -37,6 +37,9 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
+    if let Err(e) = granrec::app::interrupt::install() {
+        granrec::app::output::note_text(&format!("granrec: warning: {e:#}\n"));
+    }
     match granrec::app::cli::main_with(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) if e.is::<granrec::observe::Interrupted>() => {

@@ -493,3 +493,69 @@ fn a_closed_standard_error_drops_the_table_and_still_writes_the_results() {
         .unwrap();
     assert_eq!(out.status.code(), Some(1));
 }
+
+/// The names in `d`, sorted.
+fn listing(d: &std::path::Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(d)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn a_terminated_run_leaves_its_outputs_as_they_were_and_nothing_beside_them() {
+    // A job runner's SIGTERM (or Ctrl-C) in the middle of a headless run:
+    // the output sink's temporary file, made up front, was left behind
+    // (0.3), a hidden `.granrec-…` in the user's directory. Now it is
+    // removed, the file already there is untouched and the exit status is
+    // 130, as after Ctrl-C.
+    let d = tmpdir("terminated");
+    let out = d.join("out.json");
+    std::fs::write(&out, "keep\n").unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_granrec"))
+        .args([
+            "--method",
+            "cd",
+            "--particles",
+            "2000",
+            "--theta-c",
+            "5",
+            "-q",
+        ])
+        .arg("--metrics-json")
+        .arg(&out)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // The run has begun once its temporary file is there.
+    let t0 = std::time::Instant::now();
+    while listing(&d).len() < 2 {
+        assert!(
+            t0.elapsed().as_secs() < 60,
+            "no temporary file: {:?}",
+            listing(&d)
+        );
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the run ended by itself"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    assert!(listing(&d)[0].starts_with(".granrec-"), "{:?}", listing(&d));
+    let killed = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let done = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&done.stderr);
+    assert_eq!(done.status.code(), Some(130), "{err}");
+    assert!(
+        err.contains("interrupted") && !err.contains("panicked"),
+        "{err}"
+    );
+    assert_eq!(listing(&d), ["out.json"]);
+    assert_eq!(std::fs::read_to_string(&out).unwrap(), "keep\n");
+}

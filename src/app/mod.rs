@@ -8,6 +8,7 @@ pub mod cli;
 #[cfg(feature = "rerun")]
 pub mod compare;
 pub mod figures;
+pub mod interrupt;
 pub mod output;
 pub mod packing;
 pub mod picture;

@@ -62,6 +62,7 @@ impl Staged {
             .prefix(&format!(".granrec-{what}-"))
             .tempdir_in(&parent)
             .with_context(|| format!("cannot write into {}", parent.display()))?;
+        crate::app::interrupt::track(dir.path());
         Ok(Staged { dir })
     }
 
@@ -78,6 +79,12 @@ impl Staged {
                 .with_context(|| format!("cannot write {}", out.join(name).display()))?;
         }
         Ok(())
+    }
+}
+
+impl Drop for Staged {
+    fn drop(&mut self) {
+        crate::app::interrupt::untrack(self.dir.path());
     }
 }
 
@@ -153,6 +160,7 @@ impl Sink {
             .prefix(".granrec-")
             .tempfile_in(&dir)
             .with_context(|| format!("cannot write output file {}", path.display()))?;
+        crate::app::interrupt::track(tmp.path());
         Ok(Sink::File {
             name: path.to_path_buf(),
             dest,
@@ -181,6 +189,8 @@ impl Sink {
                 new,
             } => {
                 let shown = name.display();
+                let tmp_path = tmp.path().to_path_buf();
+                let _untrack = Untrack(&tmp_path);
                 tmp.write_all(bytes)
                     .and_then(|()| tmp.flush())
                     .with_context(|| format!("writing {shown} (left as it was)"))?;
@@ -214,6 +224,16 @@ impl Sink {
                 Ok(())
             }
         }
+    }
+}
+
+/// Takes a temporary path off the interrupt handler's list when dropped:
+/// once committed or failed, it is in place or removed.
+struct Untrack<'a>(&'a Path);
+
+impl Drop for Untrack<'_> {
+    fn drop(&mut self) {
+        crate::app::interrupt::untrack(self.0);
     }
 }
 

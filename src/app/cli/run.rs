@@ -130,18 +130,10 @@ fn run_recorded(
     scene: &Scene,
     input: Option<crate::world::bed::Bed>,
 ) -> Result<report::Report> {
-    use anyhow::Context;
-    use std::sync::Arc;
-    use std::sync::atomic::{AtomicBool, Ordering};
     let stream = args.record.open(scene)?;
-    let stop = Arc::new(AtomicBool::new(false));
-    {
-        let stop = stop.clone();
-        // Ctrl-C ends the run at the next disk or step; the stream is then
-        // flushed and dropped normally, so the file is complete.
-        ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed))
-            .context("installing the Ctrl-C handler")?;
-    }
+    // Ctrl-C (or SIGTERM) ends the run at the next disk or step; the stream
+    // is then flushed and dropped normally, so the file is complete.
+    let stop = crate::app::interrupt::graceful();
     let rec = crate::record::Recorder::new(stream, args.record.level(), scene).with_stop_flag(stop);
     let bar = crate::app::progress::RunProgress::new(crate::app::progress::wanted(args.quiet));
     let mut obs = crate::observe::Tee(rec, bar);
@@ -278,15 +270,7 @@ pub fn main_with(cli: Cli) -> Result<()> {
         #[cfg(feature = "rerun")]
         Some(Command::Compare(a)) => {
             let scene = a.flags.scene(|_| {})?;
-            use anyhow::Context;
-            use std::sync::Arc;
-            use std::sync::atomic::{AtomicBool, Ordering};
-            let stop = Arc::new(AtomicBool::new(false));
-            {
-                let stop = stop.clone();
-                ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed))
-                    .context("installing the Ctrl-C handler")?;
-            }
+            let stop = crate::app::interrupt::graceful();
             crate::app::compare::run(
                 &scene,
                 &a.methods,
