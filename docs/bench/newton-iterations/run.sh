@@ -6,9 +6,9 @@
 # 2.25° and 4.5°, caps 10, 20, 40 and 120. The paper's size: 1000 disks on
 # 32 d, seed 0, at 9°, 45° and 6.75°, caps 40 and 120 (files n1000-…).
 # Each cap N holds in every round (`newton_first_round = N`), as in granrec
-# 0.3. Then the default since 0.4, a first round of 120 and 40 in the
-# rounds after it (files first120-…), on the 300-disk beds at 1° and the
-# 1000-disk ones.
+# 0.3. Then first rounds of 120, 240 (the default since 0.4) and 480 with
+# 40 in the rounds after it (files first<N>-…), at 1000 disks (9°, 45°;
+# 0° at 240) and on the 300-disk beds at 1°.
 # One metrics file per run, [first120-][n1000-]cap<N>-t<θc>-s<seed>.json, with the
 # run's user CPU time (s) beside it in the .cpu file of the same name.
 # The runs are made one at a time, in the order of the loops; a file
@@ -68,8 +68,8 @@ for t in 9 45 6.75; do
     mv "$name.json.tmp" "$name.json"
   done
 done
-# The default since 0.4: 40 per round, 120 in the first.
-printf '[cd]\nnewton_max_iterations = 40\nnewton_first_round = 120\n' > "$scene"
+# A first round of its own (`newton_first_round`), the later rounds at 40:
+# 120, 240 (the default since 0.4) and 480.
 run() { # name, θc, disks, seed
   [ -f "$1.json" ] && return
   /usr/bin/time -f %U -o "$1.cpu.tmp" "$bin" --scene "$scene" --method cd \
@@ -77,5 +77,12 @@ run() { # name, θc, disks, seed
   mv "$1.cpu.tmp" "$1.cpu"
   mv "$1.json.tmp" "$1.json"
 }
-for s in 1 2; do run "$out/first120-cap40-t1-s$s" 1 300 "$s"; done
-for t in 9 45 6.75; do run "$out/first120-n1000-cap40-t$t-s0" "$t" 1000 0; done
+for first in 120 240 480; do
+  printf '[cd]\nnewton_max_iterations = 40\nnewton_first_round = %s\n' "$first" > "$scene"
+  for t in 9 45; do run "$out/first$first-n1000-cap40-t$t-s0" "$t" 1000 0; done
+  case $first in
+    120) for s in 1 2; do run "$out/first120-cap40-t1-s$s" 1 300 "$s"; done ;;
+    240) run "$out/first240-cap40-t1-s1" 1 300 1
+         run "$out/first240-n1000-cap40-t0-s0" 0 1000 0 ;;
+  esac
+done
