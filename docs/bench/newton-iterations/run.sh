@@ -8,7 +8,10 @@
 # Each cap N holds in every round (`newton_first_round = N`), as in granrec
 # 0.3. Then first rounds of 120, 240 (the default since 0.4) and 480 with
 # 40 in the rounds after it (files first<N>-…), at 1000 disks (9°, 45°;
-# 0° at 240) and on the 300-disk beds at 1°.
+# 0° at 240) and on the 300-disk beds at 1°. (Those were made by the
+# solver of 0.4.0 before its version number changed: their
+# granrec_version reads 0.3.0, and the first120 files' scenes leave the
+# key out, 120 being the default of that build.)
 # One metrics file per run, [first120-][n1000-]cap<N>-t<θc>-s<seed>.json, with the
 # run's user CPU time (s) beside it in the .cpu file of the same name.
 # The runs are made one at a time, in the order of the loops; a file
