@@ -245,6 +245,35 @@ fn a_sweep_pointed_at_a_file_that_is_not_a_results_file_leaves_it_byte_identical
     }
 }
 
+/// Rewrites every run of the results file `p` as if granrec `version`
+/// had made it.
+fn stamp_version(p: &Path, version: &str) {
+    let ours = format!("\"granrec_version\":\"{}\"", env!("CARGO_PKG_VERSION"));
+    let text = std::fs::read_to_string(p).unwrap();
+    assert!(text.contains(&ours), "{text}");
+    let text = text.replace(&ours, &format!("\"granrec_version\":\"{version}\""));
+    std::fs::write(p, text).unwrap();
+}
+
+/// A CA sweep of one run at 40° into `d/ca.jsonl`, and one of `cd_runs`
+/// into `d/cd.jsonl`.
+fn two_files(d: &Path, cd_runs: &[&str]) -> (PathBuf, PathBuf) {
+    let (ca, cd) = (d.join("ca.jsonl"), d.join("cd.jsonl"));
+    small_sweep(&ca, &["--seeds", "1", "--theta-c", "40"]);
+    small_sweep(&cd, cd_runs);
+    (ca, cd)
+}
+
+/// The arguments of a small sweep of `runs` into `out`.
+fn sweep_into<'a>(runs: &[&'a str], out: &'a str) -> Vec<&'a str> {
+    SMALL
+        .iter()
+        .chain(runs)
+        .chain(&["--out", out])
+        .copied()
+        .collect()
+}
+
 #[test]
 fn a_cd_run_of_granrec_0_1_is_refused_and_a_ca_run_is_kept() {
     // granrec 0.1's CD default was Gauss–Seidel, and a key leaves defaults
@@ -252,9 +281,6 @@ fn a_cd_run_of_granrec_0_1_is_refused_and_a_ca_run_is_kept() {
     // figures refuse such a file with one line and leave it as it is; CA
     // records, which no default change touched, are still read.
     let d = dir("stale-default");
-    let ca = d.join("ca.jsonl");
-    small_sweep(&ca, &["--seeds", "1", "--theta-c", "40"]);
-    let cd = d.join("cd.jsonl");
     let cd_runs = [
         "--seeds",
         "1",
@@ -265,12 +291,9 @@ fn a_cd_run_of_granrec_0_1_is_refused_and_a_ca_run_is_kept() {
         "--methods",
         "cd",
     ];
-    small_sweep(&cd, &cd_runs);
-    let version = format!("\"granrec_version\":\"{}\"", env!("CARGO_PKG_VERSION"));
+    let (ca, cd) = two_files(&d, &cd_runs);
     for p in [&ca, &cd] {
-        let text = std::fs::read_to_string(p).unwrap();
-        assert!(text.contains(&version), "{text}");
-        std::fs::write(p, text.replace(&version, "\"granrec_version\":\"0.1.0\"")).unwrap();
+        stamp_version(p, "0.1.0");
     }
     // The old CA run is still a run: resuming finds it done.
     let before = std::fs::read(&ca).unwrap();
@@ -285,12 +308,7 @@ fn a_cd_run_of_granrec_0_1_is_refused_and_a_ca_run_is_kept() {
     let out = d.join("merged.jsonl");
     let figs = d.join("figs");
     let cd_s = cd.to_str().unwrap();
-    let resume: Vec<&str> = SMALL
-        .iter()
-        .chain(&cd_runs)
-        .chain(&["--out", cd_s])
-        .copied()
-        .collect();
+    let resume = sweep_into(&cd_runs, cd_s);
     for args in [
         resume,
         vec!["merge", "--out", out.to_str().unwrap(), cd_s],
@@ -315,9 +333,6 @@ fn a_sweep_refuses_to_resume_cd_runs_of_another_minor_version_but_figures_read_t
     // or mix the two, so it is refused, and the file left as it is;
     // `figures` still reads it, and a CA run of 0.3 resumes as done.
     let d = dir("other-minor");
-    let ca = d.join("ca.jsonl");
-    small_sweep(&ca, &["--seeds", "1", "--theta-c", "40"]);
-    let cd = d.join("cd.jsonl");
     let cd_runs = [
         "--seeds",
         "1",
@@ -328,8 +343,7 @@ fn a_sweep_refuses_to_resume_cd_runs_of_another_minor_version_but_figures_read_t
         "--methods",
         "ca,cd",
     ];
-    small_sweep(&cd, &cd_runs);
-    let version = format!("\"granrec_version\":\"{}\"", env!("CARGO_PKG_VERSION"));
+    let (ca, cd) = two_files(&d, &cd_runs);
     let (major, minor) = {
         let mut v = env!("CARGO_PKG_VERSION").split('.');
         let major: u32 = v.next().unwrap().parse().unwrap();
@@ -338,10 +352,7 @@ fn a_sweep_refuses_to_resume_cd_runs_of_another_minor_version_but_figures_read_t
     assert!(minor >= 2, "no older minor version to stand for");
     let old = format!("{major}.{}.0", minor - 1);
     for p in [&ca, &cd] {
-        let text = std::fs::read_to_string(p).unwrap();
-        assert!(text.contains(&version), "{text}");
-        let text = text.replace(&version, &format!("\"granrec_version\":\"{old}\""));
-        std::fs::write(p, text).unwrap();
+        stamp_version(p, &old);
     }
     let before = std::fs::read(&ca).unwrap();
     small_sweep(&ca, &["--seeds", "1", "--theta-c", "40"]);
@@ -353,12 +364,7 @@ fn a_sweep_refuses_to_resume_cd_runs_of_another_minor_version_but_figures_read_t
     let bytes = std::fs::read(&cd).unwrap();
     let listing = names(&d);
     let cd_s = cd.to_str().unwrap();
-    let resume: Vec<&str> = SMALL
-        .iter()
-        .chain(&cd_runs)
-        .chain(&["--out", cd_s])
-        .copied()
-        .collect();
+    let resume = sweep_into(&cd_runs, cd_s);
     let err = refused(&resume, &format!("line 2: a cd run of granrec {old}"));
     assert!(err.contains("new") && err.contains("cd.jsonl"), "{err}");
     assert_eq!(
@@ -369,21 +375,17 @@ fn a_sweep_refuses_to_resume_cd_runs_of_another_minor_version_but_figures_read_t
     assert_eq!(names(&d), listing, "the sweep wrote something");
     // Nor does a CD sweep of another scene mix its runs with it; a CA sweep
     // appends.
-    let other: Vec<&str> = SMALL
-        .iter()
-        .chain(&[
-            "--seeds",
-            "1",
-            "--theta-c",
-            "80",
-            "--particles",
-            "40",
-            "--methods",
-            "cd",
-        ])
-        .chain(&["--out", cd_s])
-        .copied()
-        .collect();
+    let other_runs = [
+        "--seeds",
+        "1",
+        "--theta-c",
+        "80",
+        "--particles",
+        "40",
+        "--methods",
+        "cd",
+    ];
+    let other = sweep_into(&other_runs, cd_s);
     refused(&other, &format!("line 2: a cd run of granrec {old}"));
     assert_eq!(
         std::fs::read(&cd).unwrap(),
