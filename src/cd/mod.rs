@@ -125,10 +125,10 @@ pub struct CdParams {
     /// Newton: regularisation ε of the factorized Delassus matrix, relative
     /// to a disk's own `W_nn / 2`; refinement removes its bias.
     pub regularization: f64,
-    /// Newton: linear solves per round, and in the first round
-    /// (`newton_first_round`, 240: a tall bed's step whose statuses change
-    /// one at a time needs more than 40; docs/physics.md, "A longer first
-    /// round").
+    /// Newton: linear solves in each round after the first (40), and in
+    /// the first (`newton_first_round`, 240: a tall bed's step whose
+    /// statuses change one at a time needs more than 40; docs/physics.md,
+    /// "What limits it now", *A longer first round*).
     pub newton_max_iterations: u32,
     pub newton_first_round: u32,
     /// Newton: rows in which a step's linear system may differ from the one

@@ -213,12 +213,13 @@ pub struct CdSpec {
     /// (in units of a disk's `1/m`).
     #[serde(skip_serializing_if = "is_default_regularization")]
     pub regularization: f64,
-    /// Newton: linear solves per round before Gauss–Seidel corrects the
-    /// statuses (three rounds, then the fallback).
+    /// Newton: linear solves in each of the three rounds that follow the
+    /// first, each after Gauss–Seidel sweeps that correct the statuses
+    /// (then the fallback).
     #[serde(skip_serializing_if = "is_default_newton_max_iterations")]
     pub newton_max_iterations: i64,
-    /// Newton: linear solves of the first round (docs/physics.md, "A longer
-    /// first round"): a whole step whose statuses change one at a time
+    /// Newton: linear solves of the first round (docs/physics.md, "What
+    /// limits it now", *A longer first round*): a whole step whose statuses change one at a time
     /// needs more than one round's 40 in a tall bed, and the rounds after
     /// it start again from Gauss–Seidel's statuses. Equal to
     /// `newton_max_iterations`, every round has the same cap (granrec 0.3).

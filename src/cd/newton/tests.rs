@@ -9,11 +9,6 @@ use crate::world::bed::Bed;
 /// A triangular pile on the floor (rows of 8, 7, 6 disks in contact),
 /// and the Newton workspace of its first step, factorized.
 fn pile() -> (Solver, Newton) {
-    pile_at(40.0)
-}
-
-/// [`pile`] at critical angle `theta_c` (degrees).
-fn pile_at(theta_c: f64) -> (Solver, Newton) {
     let h = 3f64.sqrt() / 2.0;
     let mut at = Vec::new();
     for (row, n) in [8, 7, 6].into_iter().enumerate() {
@@ -21,7 +16,7 @@ fn pile_at(theta_c: f64) -> (Solver, Newton) {
             at.push((1.0 + i as f64 + 0.5 * row as f64, 0.5 + h * row as f64));
         }
     }
-    first_step(theta_c, &at)
+    first_step(40.0, &at)
 }
 
 /// The first step of disks at `at` (in diameters) on the floor, 12 d wide,
