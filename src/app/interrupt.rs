@@ -6,7 +6,7 @@
 //!   signal sets its flag, and it ends at the next disk or step with its
 //!   recording closed (a whole `.rrd` file) and exit status 130.
 //! - Otherwise, and at a second signal, the temporary files of outputs not
-//!   yet in place ([`track`]: `output::Sink`, `output::Staged`) are removed
+//!   yet in place (`track`: `output::Sink`, `output::Staged`) are removed
 //!   and the process exits at once with 130. A destination is only ever
 //!   replaced by a rename, so it stays as it was, and nothing is left beside
 //!   it. (A sweep's results file is appended to run by run: the runs it
