@@ -327,11 +327,12 @@ fn a_cd_run_of_granrec_0_1_is_refused_and_a_ca_run_is_kept() {
 
 #[test]
 fn a_sweep_refuses_to_resume_cd_runs_of_another_minor_version_but_figures_read_them() {
-    // CD's defaults change between minor versions (0.4: the first round of
-    // the Newton solver), and a key leaves defaults out: a 0.3 CD run has
-    // this version's key. A CD sweep into its file would take it for done,
-    // or mix the two, so it is refused, and the file left as it is;
-    // `figures` still reads it, and a CA run of 0.3 resumes as done.
+    // CD's defaults change only between minor versions (0.3: the
+    // projection's rules), and a key leaves defaults out: a CD run of the
+    // minor version before has this version's key. A CD sweep into its file
+    // would take it for done, or mix the two, so it is refused, and the
+    // file left as it is; `figures` still reads it, and a CA run of that
+    // version resumes as done.
     let d = dir("other-minor");
     let cd_runs = [
         "--seeds",

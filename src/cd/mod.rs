@@ -126,9 +126,10 @@ pub struct CdParams {
     /// to a disk's own `W_nn / 2`; refinement removes its bias.
     pub regularization: f64,
     /// Newton: linear solves in each round after the first (40), and in
-    /// the first (`newton_first_round`, 240: a tall bed's step whose
-    /// statuses change one at a time needs more than 40; docs/physics.md,
-    /// "What limits it now", *A longer first round*).
+    /// the first (`newton_first_round`, 40 too by default; a tall bed's
+    /// step whose statuses change one at a time needs more, and 240 solves
+    /// most of them: docs/physics.md, "What limits it now", *A longer
+    /// first round*, which says why it is not the default yet).
     pub newton_max_iterations: u32,
     pub newton_first_round: u32,
     /// Newton: rows in which a step's linear system may differ from the one

@@ -219,10 +219,10 @@ pub struct CdSpec {
     #[serde(skip_serializing_if = "is_default_newton_max_iterations")]
     pub newton_max_iterations: i64,
     /// Newton: linear solves of the first round (docs/physics.md, "What
-    /// limits it now", *A longer first round*): a whole step whose statuses change one at a time
-    /// needs more than one round's 40 in a tall bed, and the rounds after
-    /// it start again from Gauss–Seidel's statuses. Equal to
-    /// `newton_max_iterations`, every round has the same cap (granrec 0.3).
+    /// limits it now", *A longer first round*): a whole step whose statuses
+    /// change one at a time needs more than 40 in a tall bed, and the
+    /// rounds after the first start again from Gauss–Seidel's statuses.
+    /// The default, 40, is every round's cap, as before the key existed.
     #[serde(skip_serializing_if = "is_default_newton_first_round")]
     pub newton_first_round: i64,
     /// Newton: solve a step on its moving part with the bed at rest held
@@ -250,7 +250,7 @@ fn is_true(b: &bool) -> bool {
 const DEFAULT_LAW_TOLERANCE: f64 = 1e-7;
 const DEFAULT_REGULARIZATION: f64 = 1e-8;
 const DEFAULT_NEWTON_MAX_ITERATIONS: i64 = 40;
-const DEFAULT_NEWTON_FIRST_ROUND: i64 = 240;
+const DEFAULT_NEWTON_FIRST_ROUND: i64 = 40;
 fn is_newton(s: &SolverKind) -> bool {
     *s == SolverKind::Newton
 }

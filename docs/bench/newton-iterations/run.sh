@@ -6,10 +6,10 @@
 # 2.25° and 4.5°, caps 10, 20, 40 and 120. The paper's size: 1000 disks on
 # 32 d, seed 0, at 9°, 45° and 6.75°, caps 40 and 120 (files n1000-…).
 # Each cap N holds in every round (`newton_first_round = N`), as in granrec
-# 0.3. Then first rounds of 120, 240 (the default since 0.4) and 480 with
+# 0.3. Then first rounds of 120, 240 and 480 with
 # 40 in the rounds after it (files first<N>-…), at 1000 disks (9°, 45°;
 # 0° at 240) and on the 300-disk beds at 1°. (Those were made by the
-# solver of 0.4.0 before its version number changed: their
+# solver of 0.3.1 before its version number changed: their
 # granrec_version reads 0.3.0, and the first120 files' scenes leave the
 # key out, 120 being the default of that build.)
 # One metrics file per run, [first120-][n1000-]cap<N>-t<θc>-s<seed>.json, with the
@@ -72,7 +72,7 @@ for t in 9 45 6.75; do
   done
 done
 # A first round of its own (`newton_first_round`), the later rounds at 40:
-# 120, 240 (the default since 0.4) and 480.
+# 120, 240 and 480.
 run() { # name, θc, disks, seed
   [ -f "$1.json" ] && return
   /usr/bin/time -f %U -o "$1.cpu.tmp" "$bin" --scene "$scene" --method cd \

@@ -79,9 +79,9 @@ pub(super) fn stale_default(v: &Value) -> Option<String> {
 
 /// Why a sweep with CD runs cannot append to a file holding this record,
 /// or `None`: a run of contact dynamics (`cd`, `ca-relax`) by another minor
-/// version of granrec. CD's defaults change between minor versions (0.2:
-/// the Newton solver; 0.3: the projection's rules; 0.4: a first round of
-/// 240 linear solves), and a key leaves defaults out, so an old run of a
+/// version of granrec. CD's defaults change only between minor versions
+/// (0.2: the Newton solver; 0.3: the projection's rules), and a key leaves
+/// defaults out, so an old run of a
 /// scene has this version's key: resumed, the sweep would take it for done,
 /// and the file would mix the two versions' CD runs. Such a record is still
 /// read as what it is (`figures`, `merge`), and a sweep of CA runs alone
