@@ -6,7 +6,7 @@
 //!   signal sets its flag, and it ends at the next disk or step with its
 //!   recording closed (a whole `.rrd` file) and exit status 130.
 //! - Otherwise, and at a second signal, the temporary files of outputs not
-//!   yet in place (`track`: `output::Sink`, `output::Staged`) are removed
+//!   yet in place (`track`: the output sink's file, a staged directory) are removed
 //!   and the process exits at once with 130. A destination is only ever
 //!   replaced by a rename, so it stays as it was, and nothing is left beside
 //!   it. (A sweep's results file is appended to run by run: the runs it
@@ -42,9 +42,11 @@ fn on_signal() {
             std::fs::remove_file(&p)
         };
     }
-    crate::app::output::note_text(
-        "granrec: interrupted; outputs not yet complete were not written\n",
-    );
+    // (Not the output module's `note_text`, which imports this module: the
+    // same write, whose failure on a closed standard error is ignored.)
+    use std::io::Write;
+    let _ = std::io::stderr()
+        .write_all(b"granrec: interrupted; outputs not yet complete were not written\n");
     std::process::exit(130);
 }
 
