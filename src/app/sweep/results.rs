@@ -81,11 +81,10 @@ pub(super) fn stale_default(v: &Value) -> Option<String> {
 /// or `None`: a run of contact dynamics (`cd`, `ca-relax`) by another minor
 /// version of granrec. CD's defaults change only between minor versions
 /// (0.2: the Newton solver; 0.3: the projection's rules), and a key leaves
-/// defaults out, so an old run of a
-/// scene has this version's key: resumed, the sweep would take it for done,
-/// and the file would mix the two versions' CD runs. Such a record is still
-/// read as what it is (`figures`, `merge`), and a sweep of CA runs alone
-/// still appends to its file.
+/// defaults out, so an old run of a scene has this version's key: resumed,
+/// the sweep would take it for done, and the file would mix the two
+/// versions' CD runs. Such a record is still read as what it is (`figures`,
+/// `merge`), and a sweep of CA runs alone still appends to its file.
 pub(super) fn other_cd_version(v: &Value) -> Option<String> {
     let version = v["granrec_version"].as_str()?;
     let method = v["scene"]["method"].as_str().unwrap_or("ca");

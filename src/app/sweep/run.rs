@@ -118,15 +118,14 @@ pub fn run_sweep(
     let mut file = open_locked(out)?;
     let found = read_results_from(file.try_clone()?, out)?;
     let done = found.keys();
-    let mine: std::collections::HashSet<&str> = jobs.iter().map(|j| j.key.as_str()).collect();
     // CD runs of another minor version are not mixed with this one's (nor
     // taken for done); CA runs are.
     let runs_cd = jobs.iter().any(|j| j.scene.method != Method::Ca);
-    if let Some((r, why)) = found
-        .runs
-        .iter()
-        .filter(|_| runs_cd)
-        .find_map(|r| other_cd_version(&r.value).map(|why| (r, why)))
+    if runs_cd
+        && let Some((r, why)) = found
+            .runs
+            .iter()
+            .find_map(|r| other_cd_version(&r.value).map(|why| (r, why)))
     {
         bail!(
             "{} line {}: {why}; the file is left as it is",
@@ -143,6 +142,7 @@ pub fn run_sweep(
     if found.unterminated {
         append(&mut file, b"\n", out)?;
     }
+    let mine: std::collections::HashSet<&str> = jobs.iter().map(|j| j.key.as_str()).collect();
     let pending: Vec<&Job> = jobs
         .iter()
         .filter(|j| !done.contains(j.key.as_str()))
